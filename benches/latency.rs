@@ -1,8 +1,9 @@
 //! End-to-end latency of the real pipeline on a pseudo-terminal: from the moment a hub's SAMPLE
 //! frame is written into the pty to (a) the frame being readable in the store (a live-feed
-//! subscriber wakes with it) and (b) a gRPC `SubscribeFrames` message carrying it arriving at a
-//! tonic client over loopback. Decode, fusion (VQF) and the skeleton solver all run, as in the
-//! daemon. Prints p50/p99/p99.9/max.
+//! subscriber wakes with it), (b) a gRPC `SubscribeFrames` message carrying it arriving at a
+//! tonic client over loopback and (c) its UDP datagrams (docs/udp-stream.md, all fields: two
+//! chunks) arriving at a configured loopback destination, first chunk and whole frame. Decode,
+//! fusion (VQF) and the skeleton solver all run, as in the daemon. Prints p50/p99/p99.9/max.
 //!
 //! `cargo bench --bench latency -- [--frames N] [--rate HZ]` (default 100000 frames at 1000 Hz).
 
@@ -30,6 +31,7 @@ use mocap_sim::{
 };
 use mocap_solver::SolverConfig;
 use mocap_store::{AvatarSpec, Store};
+use mocap_udp::{DestinationConfig, Packet, UdpConfig, UdpStream};
 use mocapd::AvatarPipeline;
 use serialport::{SerialPort as _, TTYPort};
 use tokio_stream::StreamExt as _;
@@ -41,6 +43,30 @@ fn arg(name: &str, default: u64) -> u64 {
         .and_then(|i| args.get(i + 1))
         .and_then(|v| v.parse().ok())
         .unwrap_or(default)
+}
+
+/// When each frame id arrived at one output, shared with the thread or task that receives it.
+#[derive(Clone, Default)]
+struct Arrivals(Arc<Mutex<HashMap<u64, Instant>>>);
+
+impl Arrivals {
+    fn lock(&self) -> std::sync::MutexGuard<'_, HashMap<u64, Instant>> {
+        self.0
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+    }
+
+    /// Records `frame_id` as arrived now; returns how many frames have arrived.
+    fn record(&self, frame_id: u64) -> usize {
+        let now = Instant::now();
+        let mut at = self.lock();
+        at.entry(frame_id).or_insert(now);
+        at.len()
+    }
+
+    fn len(&self) -> usize {
+        self.lock().len()
+    }
 }
 
 fn percentiles(label: &str, mut us: Vec<f64>) {
@@ -125,18 +151,13 @@ fn main() {
     }
 
     // (a) The store: a live-feed subscriber on its own thread.
-    let stored: Arc<Mutex<HashMap<u64, Instant>>> = Arc::default();
+    let stored = Arrivals::default();
     let store_reader = {
-        let stored = Arc::clone(&stored);
+        let stored = stored.clone();
         let mut feed = frames_of_avatar.subscribe();
         std::thread::spawn(move || {
             while let Ok(frame) = feed.blocking_recv() {
-                let now = Instant::now();
-                let mut s = stored
-                    .lock()
-                    .unwrap_or_else(std::sync::PoisonError::into_inner);
-                s.insert(frame.frame_id.0, now);
-                if s.len() as u64 == frames {
+                if stored.record(frame.frame_id.0) as u64 == frames {
                     break;
                 }
             }
@@ -144,7 +165,7 @@ fn main() {
     };
 
     // (b) gRPC: a server and a subscribing client on a runtime of their own.
-    let streamed: Arc<Mutex<HashMap<u64, Instant>>> = Arc::default();
+    let streamed = Arrivals::default();
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
@@ -153,7 +174,7 @@ fn main() {
     let (listening_tx, listening_rx) = std::sync::mpsc::channel();
     {
         let store = Arc::clone(&store);
-        let streamed = Arc::clone(&streamed);
+        let streamed = streamed.clone();
         rt.spawn(async move {
             let listener = tokio::net::TcpListener::bind("127.0.0.1:0")
                 .await
@@ -170,17 +191,50 @@ fn main() {
                 .into_inner();
             let _ = listening_tx.send(());
             while let Some(Ok(update)) = stream.next().await {
-                let now = Instant::now();
                 if let Some(stamp) = update.frame.and_then(|f| f.stamp) {
-                    streamed
-                        .lock()
-                        .unwrap_or_else(std::sync::PoisonError::into_inner)
-                        .insert(stamp.frame_id, now);
+                    streamed.record(stamp.frame_id);
                 }
             }
         });
     }
     let _ = listening_rx.recv();
+
+    // (c) UDP: a configured destination on loopback, read by a plain blocking thread.
+    let (udp_first, udp_whole) = (Arrivals::default(), Arrivals::default());
+    let receiver = std::net::UdpSocket::bind("127.0.0.1:0").unwrap_or_else(|e| panic!("{e}"));
+    receiver
+        .set_read_timeout(Some(Duration::from_secs(1)))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let udp_config = UdpConfig {
+        destination: vec![DestinationConfig::unicast(
+            receiver.local_addr().unwrap_or_else(|e| panic!("{e}")),
+            AvatarId(0),
+        )],
+        ..UdpConfig::default()
+    };
+    let (udp_stop, udp_stopped) = tokio::sync::watch::channel(false);
+    let udp_stream = {
+        let _runtime = rt.enter();
+        UdpStream::start(Arc::clone(&store), &udp_config, &udp_stopped)
+            .unwrap_or_else(|e| panic!("{e}"))
+    };
+    let udp_reader = {
+        let (first, whole) = (udp_first.clone(), udp_whole.clone());
+        std::thread::spawn(move || {
+            let mut buf = [0u8; 2048];
+            // Ends on the read timeout once the datagrams stop.
+            while let Ok(n) = receiver.recv(&mut buf) {
+                if let Ok(Packet::Frame(chunk)) = mocap_udp::decode(&buf[..n]) {
+                    if chunk.chunk_index == 0 {
+                        first.record(chunk.frame_id.0);
+                    }
+                    if chunk.chunk_index + 1 == chunk.chunk_count {
+                        whole.record(chunk.frame_id.0);
+                    }
+                }
+            }
+        })
+    };
     std::thread::sleep(Duration::from_millis(200));
 
     // The hub: HELLO, then one SAMPLE per period, each write timed.
@@ -196,13 +250,7 @@ fn main() {
         master.write_all(bytes).unwrap_or_else(|e| panic!("{e}"));
     }
     let deadline = Instant::now() + Duration::from_secs(10);
-    while stored
-        .lock()
-        .unwrap_or_else(std::sync::PoisonError::into_inner)
-        .len()
-        < encoded.len()
-        && Instant::now() < deadline
-    {
+    while stored.len() < encoded.len() && Instant::now() < deadline {
         std::thread::sleep(Duration::from_millis(50));
     }
     std::thread::sleep(Duration::from_millis(500));
@@ -210,15 +258,18 @@ fn main() {
     drop(master);
     let _ = source.join();
     drop(store_reader);
+    let _ = udp_stop.send(true);
+    let _ = udp_reader.join();
 
     // Frame id k is the k-th sample after the first one the source read.
-    let latencies = |at: &HashMap<u64, Instant>| -> Vec<f64> {
+    let latencies = |arrivals: &Arrivals| -> Vec<f64> {
+        let at = arrivals.lock();
         written
             .iter()
             .enumerate()
             .filter_map(|(k, w)| {
                 at.get(&(k as u64))
-                    .map(|t| t.duration_since(*w).as_secs_f64() * 1e6)
+                    .map(|t| t.saturating_duration_since(*w).as_secs_f64() * 1e6)
             })
             .collect()
     };
@@ -230,21 +281,26 @@ fn main() {
         s.gaps,
         s.crc_failures
     );
-    percentiles(
-        "pty write -> readable in the store",
-        latencies(
-            &stored
-                .lock()
-                .unwrap_or_else(std::sync::PoisonError::into_inner),
-        ),
-    );
-    percentiles(
-        "pty write -> gRPC stream message received",
-        latencies(
-            &streamed
-                .lock()
-                .unwrap_or_else(std::sync::PoisonError::into_inner),
-        ),
-    );
+    for (label, arrivals) in [
+        ("pty write -> readable in the store", &stored),
+        ("pty write -> gRPC stream message received", &streamed),
+        ("pty write -> first UDP datagram received", &udp_first),
+        ("pty write -> whole frame received over UDP", &udp_whole),
+    ] {
+        percentiles(label, latencies(arrivals));
+    }
+    let sent = udp_stream.stats();
+    for d in &sent.destinations {
+        println!(
+            "udp destination {}: {} frames, {} datagrams sent, {} dropped, {} send errors, {} lagged frames",
+            d.address,
+            d.sent.frames_sent,
+            d.sent.datagrams_sent,
+            d.sent.dropped,
+            d.sent.send_errors,
+            d.sent.lagged_frames
+        );
+    }
+    rt.block_on(udp_stream.join());
     rt.shutdown_timeout(Duration::from_secs(1));
 }

@@ -70,7 +70,7 @@ pub enum LogFormat {
 }
 
 /// The daemon's configuration (TOML).
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Config {
     /// gRPC listen address; loopback unless configured.
@@ -97,10 +97,101 @@ pub struct Config {
     /// VMC (OSC) outputs (`[[vmc]]`, docs/vmc.md).
     #[serde(default)]
     pub vmc: Vec<VmcConfig>,
+    /// The Prometheus endpoint (`[metrics]`, docs/operations.md); off if absent.
+    #[serde(default)]
+    pub metrics: Option<MetricsConfig>,
+    /// TLS on the gRPC port (`[tls]`, docs/security.md); plaintext if absent.
+    #[serde(default)]
+    pub tls: Option<TlsConfig>,
+    /// Bearer tokens (`[auth]`, docs/security.md); every method open if absent.
+    #[serde(default)]
+    pub auth: Option<AuthConfig>,
+    /// Size, rate, stream and keepalive limits of the gRPC server (`[limits]`).
+    #[serde(default)]
+    pub limits: LimitsConfig,
+}
+
+/// TLS on the gRPC port.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TlsConfig {
+    /// The server's certificate chain, PEM.
+    pub cert: PathBuf,
+    /// Its private key, PEM (PKCS#8, PKCS#1 or SEC1).
+    pub key: PathBuf,
+    /// CA certificates, PEM, that client certificates must chain to; when given, every client
+    /// must present one (mutual TLS).
+    #[serde(default)]
+    pub client_ca: Option<PathBuf>,
+    /// How long a TLS handshake may take, s.
+    #[serde(default = "default_handshake_timeout")]
+    pub handshake_timeout_seconds: f64,
+}
+
+/// Bearer tokens.
+#[derive(Debug, Clone, PartialEq, Eq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AuthConfig {
+    /// A file of `read TOKEN` / `control TOKEN` lines (docs/security.md); tokens are never in
+    /// the config itself.
+    pub tokens_file: PathBuf,
+}
+
+/// Limits of the gRPC server.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LimitsConfig {
+    /// Largest request accepted, bytes.
+    pub max_message_bytes: usize,
+    /// Largest response sent, bytes.
+    pub max_response_bytes: usize,
+    /// Requests a second per client IP address (a token bucket); unlimited if absent.
+    pub requests_per_second: Option<f64>,
+    /// Requests a client may make at once above that rate; default: one second's worth.
+    pub burst: Option<u32>,
+    /// Concurrent calls (live subscriptions included) per connection.
+    pub max_concurrent_streams: u32,
+    /// Idle connections are pinged this often, s; 0: never.
+    pub http2_keepalive_seconds: f64,
+    /// An unanswered ping closes the connection after this long, s.
+    pub http2_keepalive_timeout_seconds: f64,
+}
+
+impl Default for LimitsConfig {
+    fn default() -> Self {
+        Self {
+            max_message_bytes: mocap_server::DEFAULT_MAX_MESSAGE_BYTES,
+            max_response_bytes: mocap_server::DEFAULT_MAX_RESPONSE_BYTES,
+            requests_per_second: None,
+            burst: None,
+            max_concurrent_streams: mocap_server::DEFAULT_MAX_CONCURRENT_STREAMS,
+            http2_keepalive_seconds: mocap_server::DEFAULT_HTTP2_KEEPALIVE_INTERVAL.as_secs_f64(),
+            http2_keepalive_timeout_seconds: mocap_server::DEFAULT_HTTP2_KEEPALIVE_TIMEOUT
+                .as_secs_f64(),
+        }
+    }
+}
+
+/// What the gRPC server and the UDP stream need of `[tls]`, `[auth]` and `[limits]`, with the
+/// files they name read and checked.
+#[derive(Debug, Clone)]
+pub struct Security {
+    /// The server's options.
+    pub serve: mocap_server::ServeOptions,
+    /// Warnings for the log: files readable by others, tokens without TLS off loopback.
+    pub warnings: Vec<String>,
+}
+
+/// The Prometheus endpoint.
+#[derive(Debug, Clone, PartialEq, Eq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MetricsConfig {
+    /// Where `GET /metrics` answers, e.g. "127.0.0.1:9750".
+    pub listen: SocketAddr,
 }
 
 /// Frame store settings.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct StoreConfig {
     /// Seconds of frames held per avatar.
@@ -121,7 +212,7 @@ impl Default for StoreConfig {
 }
 
 /// Log settings; `RUST_LOG`, when set, overrides the level.
-#[derive(Debug, Clone, Default, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LogConfig {
     /// A `tracing` filter, e.g. `info` or `mocapd=debug,info`.
@@ -133,7 +224,7 @@ pub struct LogConfig {
 }
 
 /// One avatar.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct AvatarConfig {
     /// The avatar id clients use.
@@ -289,6 +380,40 @@ fn default_rate() -> f32 {
 fn default_height() -> f32 {
     1.75
 }
+fn default_handshake_timeout() -> f64 {
+    mocap_server::DEFAULT_TLS_HANDSHAKE_TIMEOUT.as_secs_f64()
+}
+
+/// Reads a PEM file named by `key`, checking that it holds what `label` says.
+fn read_pem(key: &str, path: &Path, label: &str) -> Result<Vec<u8>, ConfigError> {
+    let bytes = std::fs::read(path)
+        .map_err(|e| invalid(key, path.display(), format!("cannot read it: {e}")))?;
+    if !String::from_utf8_lossy(&bytes).contains(label) {
+        return Err(invalid(
+            key,
+            path.display(),
+            format!("must be a PEM file with a `{label}` block"),
+        ));
+    }
+    Ok(bytes)
+}
+
+/// `seconds` as a duration, if it is finite and within `range`.
+fn seconds(
+    key: &str,
+    seconds: f64,
+    range: std::ops::RangeInclusive<f64>,
+) -> Result<std::time::Duration, ConfigError> {
+    if seconds.is_finite() && range.contains(&seconds) {
+        Ok(std::time::Duration::from_secs_f64(seconds))
+    } else {
+        Err(invalid(
+            key,
+            seconds,
+            format!("allowed: {}..={} s", range.start(), range.end()),
+        ))
+    }
+}
 
 const MAX_RATE_HZ: f32 = 2000.0;
 
@@ -340,6 +465,10 @@ impl Config {
             state_dir: None,
             udp: None,
             vmc: Vec::new(),
+            metrics: None,
+            tls: None,
+            auth: None,
+            limits: LimitsConfig::default(),
         };
         config.validate()?;
         Ok(config)
@@ -391,7 +520,17 @@ impl Config {
                 .map_err(|e| invalid(format!("avatar[{i}].fusion"), "…", e.to_string()))?;
         }
         self.validate_streams()?;
-        self.validate_sources()
+        self.validate_sources()?;
+        if let Some(metrics) = &self.metrics {
+            if metrics.listen == self.listen {
+                return Err(invalid(
+                    "metrics.listen",
+                    metrics.listen,
+                    "must differ from `listen` (the gRPC address)",
+                ));
+            }
+        }
+        Ok(())
     }
 
     fn validate_streams(&self) -> Result<(), ConfigError> {
@@ -458,6 +597,132 @@ impl Config {
             }
         }
         Ok(())
+    }
+
+    /// The keys whose change between `self` and `next` only a restart applies; a reload
+    /// applies avatars and sources.
+    #[must_use]
+    pub fn restart_keys(&self, next: &Self) -> Vec<String> {
+        let mut keys = Vec::new();
+        let mut check = |key: &str, changed: bool| {
+            if changed {
+                keys.push(key.to_owned());
+            }
+        };
+        check("listen", self.listen != next.listen);
+        check("store", self.store != next.store);
+        check("log", self.log != next.log);
+        check("state_dir", self.state_dir != next.state_dir);
+        check("udp", self.udp != next.udp);
+        check("vmc", self.vmc != next.vmc);
+        check("metrics", self.metrics != next.metrics);
+        check("tls", self.tls != next.tls);
+        check("auth", self.auth != next.auth);
+        check("limits", self.limits != next.limits);
+        keys
+    }
+
+    /// Takes from `running` every setting that only a restart applies.
+    pub fn keep_restart_settings(&mut self, running: &Self) {
+        self.listen = running.listen;
+        self.store = running.store.clone();
+        self.log = running.log.clone();
+        self.state_dir.clone_from(&running.state_dir);
+        self.udp.clone_from(&running.udp);
+        self.vmc.clone_from(&running.vmc);
+        self.metrics.clone_from(&running.metrics);
+        self.tls.clone_from(&running.tls);
+        self.auth.clone_from(&running.auth);
+        self.limits = running.limits.clone();
+    }
+
+    /// Reads and checks the files `[tls]` and `[auth]` name, and builds the server's options
+    /// from them and `[limits]`.
+    pub fn security(&self) -> Result<Security, ConfigError> {
+        let mut warnings = Vec::new();
+        let limits = &self.limits;
+        let mut serve = mocap_server::ServeOptions {
+            max_message_bytes: limits.max_message_bytes,
+            max_response_bytes: limits.max_response_bytes,
+            max_concurrent_streams: Some(limits.max_concurrent_streams),
+            http2_keepalive_interval: match limits.http2_keepalive_seconds {
+                0.0 => None,
+                s => Some(seconds("limits.http2_keepalive_seconds", s, 1.0..=3600.0)?),
+            },
+            http2_keepalive_timeout: seconds(
+                "limits.http2_keepalive_timeout_seconds",
+                limits.http2_keepalive_timeout_seconds,
+                1.0..=600.0,
+            )?,
+            ..mocap_server::ServeOptions::default()
+        };
+        if let Some(rate) = limits.requests_per_second {
+            if !(rate.is_finite() && rate > 0.0 && rate <= 1e6) {
+                return Err(invalid(
+                    "limits.requests_per_second",
+                    rate,
+                    "allowed: > 0 and <= 1000000",
+                ));
+            }
+            #[allow(
+                clippy::cast_possible_truncation,
+                clippy::cast_sign_loss,
+                reason = "rate is in 0..=1e6"
+            )]
+            let one_second = rate.ceil() as u32;
+            serve.rate_limit = Some(mocap_server::RateLimit {
+                requests_per_second: rate,
+                burst: limits.burst.unwrap_or(one_second),
+            });
+        } else if limits.burst.is_some() {
+            return Err(invalid(
+                "limits.burst",
+                limits.burst.unwrap_or_default(),
+                "needs limits.requests_per_second",
+            ));
+        }
+        if let Some(tls) = &self.tls {
+            let mut options = mocap_server::TlsOptions::new(
+                read_pem("tls.cert", &tls.cert, "CERTIFICATE")?,
+                read_pem("tls.key", &tls.key, "PRIVATE KEY")?,
+            );
+            if let Some(ca) = &tls.client_ca {
+                options = options.with_client_ca(read_pem("tls.client_ca", ca, "CERTIFICATE")?);
+            }
+            options.handshake_timeout = seconds(
+                "tls.handshake_timeout_seconds",
+                tls.handshake_timeout_seconds,
+                0.1..=120.0,
+            )?;
+            if mocap_auth::readable_by_others(&tls.key).unwrap_or(false) {
+                warnings.push(format!(
+                    "tls.key {} is readable by group or others; chmod 0600 it",
+                    tls.key.display()
+                ));
+            }
+            serve.tls = Some(options);
+        }
+        if let Some(auth) = &self.auth {
+            let file = mocap_auth::TokenFile::load(&auth.tokens_file).map_err(|e| {
+                invalid(
+                    "auth.tokens_file",
+                    auth.tokens_file.display(),
+                    e.to_string(),
+                )
+            })?;
+            warnings.extend(file.warning);
+            serve.tokens = Some(std::sync::Arc::new(file.tokens));
+            if self.tls.is_none() && !self.listen.ip().is_loopback() {
+                warnings.push(format!(
+                    "tokens are sent in clear: listen = {} is not loopback and [tls] is not set",
+                    self.listen
+                ));
+            }
+        }
+        serve
+            .validate()
+            .map_err(|e| invalid("limits", "…", e.to_string()))?;
+        Ok(Security { serve, warnings })
     }
 
     /// The store description of every avatar.

@@ -1,52 +1,52 @@
-use std::collections::BTreeMap;
 use std::future::Future;
 use std::path::PathBuf;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::thread::JoinHandle;
+use std::sync::{Arc, PoisonError, mpsc};
 use std::time::Duration;
 
 use anyhow::Context as _;
-use mocap_core::{AvatarId, BodyDimensions};
-use mocap_ingest::{HubEvent, SerialConfig, SourceStats, run_serial};
 use mocap_proto::v1 as pb;
 use mocap_server::{Control, ControlFuture};
-use mocap_sim::{HubOptions, ProceduralMotion, VirtualHub, VirtualSuit, random_mountings};
-use mocap_solver::{CalibrationPose, CalibrationState, SolverConfig, SolverError};
-use mocap_store::{FrameWriter, Store};
+use mocap_solver::{CalibrationPose, CalibrationState, SolverError};
+use mocap_store::Store;
 use tokio::net::TcpListener;
 use tokio::sync::oneshot;
 use tonic::Status;
 
-use crate::pipeline::{AvatarPipeline, PipelineCommand, PipelineHandle};
-use crate::{Config, HubPort, SourceConfig, run_virtual_hub};
+use crate::capture::{SharedTables, Supervisor, SupervisorCommand, Tables};
+use crate::pipeline::PipelineCommand;
+use crate::{Config, DaemonMetrics, ServiceNotifier};
 
-// How long the simulated suit stands still before it walks: long enough for the filters to
-// settle and an automatic calibration to take.
-const SIMULATED_HOLD_S: f64 = 3.0;
 // How long a calibration request waits for the next sample.
 const COMMAND_TIMEOUT: Duration = Duration::from_secs(3);
+// How long a reload may take (stopping and starting sources).
+const RELOAD_TIMEOUT: Duration = Duration::from_secs(20);
+// After SIGTERM, how long connections get to drain before the daemon exits anyway; with the
+// sources' stop this stays within systemd's and the 5 s.
+const DRAIN_TIMEOUT: Duration = Duration::from_secs(3);
+// How often `systemctl status` is told the daemon's state.
+const STATUS_INTERVAL: Duration = Duration::from_secs(5);
+
+/// The UDP stream and the VMC outputs, shared with the metrics while they run.
+type Outputs = (
+    Option<Arc<mocap_udp::UdpStream>>,
+    Option<Arc<mocap_udp::VmcSender>>,
+);
 
 /// The running parts of mocapd: the store, the sources feeding it, and the gRPC server.
 #[derive(Debug)]
 pub struct Daemon {
     config: Config,
+    config_path: Option<PathBuf>,
     store: Arc<Store>,
 }
 
+/// The daemon's side of [`Control`]: pipelines' command queues, sources' statistics, and the
+/// supervisor that applies reloads.
 #[derive(Debug)]
-struct SourceEntry {
-    kind: &'static str,
-    path: PathBuf,
-    avatar: AvatarId,
-    stats: Arc<SourceStats>,
-}
-
-/// The daemon's side of [`Control`]: pipelines' command queues and sources' statistics.
-#[derive(Debug, Default)]
 struct DaemonControl {
-    pipelines: BTreeMap<u32, PipelineHandle>,
-    sources: Vec<SourceEntry>,
+    tables: SharedTables,
+    supervisor: mpsc::Sender<SupervisorCommand>,
+    notifier: ServiceNotifier,
 }
 
 fn pose_pb(pose: CalibrationPose) -> pb::CalibrationPose {
@@ -81,10 +81,8 @@ fn solver_status(e: &SolverError) -> Status {
 }
 
 impl DaemonControl {
-    fn pipeline(&self, avatar_id: u32) -> Result<&PipelineHandle, Status> {
-        self.pipelines.get(&avatar_id).ok_or_else(|| {
-            Status::failed_precondition(format!("avatar_id {avatar_id} has no source feeding it"))
-        })
+    fn tables(&self) -> Arc<Tables> {
+        Arc::clone(&self.tables.read().unwrap_or_else(PoisonError::into_inner))
     }
 
     fn send(
@@ -92,9 +90,12 @@ impl DaemonControl {
         avatar_id: u32,
         command: impl FnOnce(oneshot::Sender<Result<CalibrationState, SolverError>>) -> PipelineCommand,
     ) -> ControlFuture<pb::CalibrationStatus> {
-        let handle = match self.pipeline(avatar_id) {
-            Ok(h) => h.clone(),
-            Err(s) => return Box::pin(async move { Err(s) }),
+        let Some(handle) = self.tables().pipelines.get(&avatar_id).cloned() else {
+            return Box::pin(async move {
+                Err(Status::failed_precondition(format!(
+                    "avatar_id {avatar_id} has no source feeding it"
+                )))
+            });
         };
         let (tx, rx) = oneshot::channel();
         let sent = handle.commands.send(command(tx));
@@ -138,13 +139,15 @@ impl Control for DaemonControl {
     }
 
     fn calibration(&self, avatar_id: u32) -> Option<pb::CalibrationStatus> {
-        self.pipelines
+        self.tables()
+            .pipelines
             .get(&avatar_id)
             .map(|h| status_pb(h.calibration_state()))
     }
 
     fn sources(&self) -> Vec<pb::SourceStats> {
-        self.sources
+        self.tables()
+            .sources
             .iter()
             .map(|s| {
                 let n = s.stats.snapshot();
@@ -172,6 +175,27 @@ impl Control for DaemonControl {
             })
             .collect()
     }
+
+    fn reload(&self) -> ControlFuture<pb::ReloadResponse> {
+        let (tx, rx) = oneshot::channel();
+        let sent = self.supervisor.send(SupervisorCommand::Reload(tx));
+        let notifier = self.notifier.clone();
+        Box::pin(async move {
+            let stopped = || Status::unavailable("the daemon is shutting down");
+            sent.map_err(|_| stopped())?;
+            notifier.reloading();
+            let result = match tokio::time::timeout(RELOAD_TIMEOUT, rx).await {
+                Ok(Ok(result)) => result,
+                Ok(Err(_)) => Err(stopped()),
+                Err(_) => Err(Status::deadline_exceeded(format!(
+                    "the reload did not finish within {} s",
+                    RELOAD_TIMEOUT.as_secs()
+                ))),
+            };
+            notifier.ready("reloaded");
+            result
+        })
+    }
 }
 
 impl Daemon {
@@ -180,8 +204,16 @@ impl Daemon {
     pub fn new(config: Config) -> Self {
         Self {
             config,
+            config_path: None,
             store: Arc::new(Store::new()),
         }
+    }
+
+    /// The file the config came from: SIGHUP and the `Reload` RPC re-read it.
+    #[must_use]
+    pub fn with_config_file(mut self, path: PathBuf) -> Self {
+        self.config_path = Some(path);
+        self
     }
 
     /// The store the sources write and the server reads.
@@ -191,80 +223,98 @@ impl Daemon {
     }
 
     /// Starts the sources and serves on `listener` until `shutdown` completes; then stops the
-    /// sources, ends live streams and returns once the server has drained.
+    /// sources, ends live streams and returns once the server has drained (or after a short
+    /// grace period, whichever comes first). SIGHUP reloads the config file meanwhile.
     pub async fn run(
         self,
         listener: TcpListener,
         shutdown: impl Future<Output = ()> + Send,
     ) -> anyhow::Result<()> {
-        let stop = Arc::new(AtomicBool::new(false));
-        let mut writers = Vec::new();
-        for spec in self.config.avatar_specs()? {
-            let id = spec.id;
-            writers.push((
-                id,
-                self.store
-                    .add_avatar(spec)
-                    .with_context(|| format!("avatar {id}"))?,
-            ));
-        }
         if let Some(dir) = &self.config.state_dir {
             std::fs::create_dir_all(dir).with_context(|| format!("state_dir {}", dir.display()))?;
         }
-        let mut control = DaemonControl::default();
-        let mut threads: Vec<JoinHandle<()>> = Vec::new();
-        let mut pty_dirs = Vec::new();
-        for (index, source) in self.config.sources.iter().enumerate() {
-            let id = source.avatar();
-            let Some(position) = writers.iter().position(|(a, _)| *a == id) else {
-                anyhow::bail!("source[{index}]: avatar {id} is not configured");
-            };
-            let (_, writer) = writers.swap_remove(position);
-            let (path, baud, kind) = match source {
-                SourceConfig::Serial { path, baud, .. } => (path.clone(), *baud, "serial"),
-                SourceConfig::Simulated { noise, seed, .. } => {
-                    let dir = tempfile_dir()?;
-                    let link = dir.join("hub");
-                    threads.push(start_virtual_hub(
-                        &writer,
-                        &link,
-                        (*noise).into(),
-                        *seed,
-                        &stop,
-                    )?);
-                    pty_dirs.push(dir);
-                    (link, 921_600, "simulated")
-                }
-            };
-            let (pipeline, handle) = self.pipeline(writer, index)?;
-            control.pipelines.insert(id.0, handle);
-            let stats = Arc::new(SourceStats::new());
-            control.sources.push(SourceEntry {
-                kind,
-                path: path.clone(),
-                avatar: id,
-                stats: Arc::clone(&stats),
-            });
-            threads.push(start_serial_source(path, baud, pipeline, stats, &stop)?);
+        let notifier = ServiceNotifier::from_env();
+        let mut security = self.config.security()?;
+        let stream_stats = Arc::new(mocap_server::StreamStats::new());
+        security.serve.stream_stats = Some(Arc::clone(&stream_stats));
+        for warning in &security.warnings {
+            tracing::warn!("{warning}");
         }
+        let metrics = self.bind_metrics().await?;
+        let supervisor = Supervisor::start(
+            self.config.clone(),
+            self.config_path.clone(),
+            Arc::clone(&self.store),
+            metrics.as_ref().map(|(m, _)| m.clone()),
+        )?;
+        let tables = supervisor.tables();
         let (streams_stop, streams_stopped) = tokio::sync::watch::channel(false);
-        let (udp, vmc) = self.start_streams(&streams_stopped)?;
+        let (udp, vmc) = self.start_streams(security.serve.tokens.clone(), &streams_stopped)?;
+        let (metrics_stop, metrics_stopped) = tokio::sync::watch::channel(false);
+        let metrics_task = metrics.map(|(metrics, listener)| {
+            metrics.collect_sources(Arc::clone(&tables));
+            metrics.collect_store(Arc::clone(&self.store));
+            metrics.collect_streams(Arc::clone(&stream_stats));
+            metrics.collect_udp(udp.clone(), vmc.clone());
+            serve_metrics(&metrics, listener, metrics_stopped)
+        });
+        let (commands, command_rx) = mpsc::channel();
+        let supervisor = supervisor.spawn(command_rx)?;
+        let control = Arc::new(DaemonControl {
+            tables,
+            supervisor: commands,
+            notifier: notifier.clone(),
+        });
         let local = listener.local_addr().context("listener address")?;
-        tracing::info!(%local, "gRPC listening (mocap.v1.InertialMocap, grpc.health.v1, reflection)");
-        let stop_sources = Arc::clone(&stop);
+        tracing::info!(
+            %local,
+            tls = security.serve.tls.is_some(),
+            mutual_tls = security.serve.tls.as_ref().is_some_and(|t| t.client_ca_pem.is_some()),
+            tokens = security.serve.tokens.is_some(),
+            "gRPC listening (mocap.v1.InertialMocap, grpc.health.v1, reflection)"
+        );
+
+        let hangups = tokio::spawn(reload_on_sighup(Arc::clone(&control)));
+        let heartbeat = tokio::spawn(heartbeat(
+            Arc::clone(&control),
+            Arc::clone(&self.store),
+            notifier.clone(),
+        ));
+        notifier.ready(&status_line(&control, &self.store));
+
+        let (drain_tx, drain_rx) = oneshot::channel::<()>();
         let serve_shutdown = async move {
             shutdown.await;
-            stop_sources.store(true, Ordering::Relaxed);
+            let _ = drain_tx.send(());
         };
-        let control: Arc<dyn Control> = Arc::new(control);
-        mocap_server::serve_with(
+        let server = mocap_server::serve_with_options(
             listener,
             Arc::clone(&self.store),
-            Some(control),
+            Some(Arc::clone(&control) as Arc<dyn Control>),
+            security.serve,
             serve_shutdown,
-        )
-        .await?;
-        stop.store(true, Ordering::Relaxed);
+        );
+        let deadline = async move {
+            if drain_rx.await.is_ok() {
+                notifier.stopping();
+                tokio::time::sleep(DRAIN_TIMEOUT).await;
+            } else {
+                std::future::pending::<()>().await;
+            }
+        };
+        tokio::select! {
+            result = server => result?,
+            () = deadline => tracing::warn!(
+                "clients did not disconnect within {} s; closing their connections",
+                DRAIN_TIMEOUT.as_secs()
+            ),
+        }
+        hangups.abort();
+        heartbeat.abort();
+        let _ = metrics_stop.send(true);
+        if let Some(task) = metrics_task {
+            let _ = task.await;
+        }
         let _ = streams_stop.send(true);
         if let Some(udp) = udp {
             udp.join().await;
@@ -272,139 +322,126 @@ impl Daemon {
         if let Some(vmc) = vmc {
             vmc.join().await;
         }
-        tokio::task::spawn_blocking(move || {
-            for t in threads {
-                let _ = t.join();
-            }
-        })
-        .await
-        .context("source threads")?;
-        for dir in pty_dirs {
-            let _ = std::fs::remove_dir_all(dir);
-        }
+        // The supervisor stops every source once its command queue closes.
+        drop(control);
+        tokio::task::spawn_blocking(move || supervisor.join())
+            .await
+            .context("supervisor thread")?
+            .map_err(|_| anyhow::anyhow!("the supervisor thread panicked"))?;
         tracing::info!("stopped");
         Ok(())
+    }
+
+    /// The metric families and the bound `/metrics` listener, when configured.
+    async fn bind_metrics(&self) -> anyhow::Result<Option<(DaemonMetrics, TcpListener)>> {
+        let Some(config) = &self.config.metrics else {
+            return Ok(None);
+        };
+        let listener = TcpListener::bind(config.listen)
+            .await
+            .with_context(|| format!("metrics.listen: cannot listen on {}", config.listen))?;
+        Ok(Some((DaemonMetrics::new().context("metrics")?, listener)))
     }
 
     /// The UDP datagram stream and the VMC outputs, when configured.
     fn start_streams(
         &self,
+        tokens: Option<Arc<mocap_server::TokenSet>>,
         stopped: &tokio::sync::watch::Receiver<bool>,
-    ) -> anyhow::Result<(Option<mocap_udp::UdpStream>, Option<mocap_udp::VmcSender>)> {
+    ) -> anyhow::Result<Outputs> {
         let udp = match &self.config.udp {
-            Some(config) => Some(
-                mocap_udp::UdpStream::start(Arc::clone(&self.store), config, stopped)
-                    .context("udp")?,
-            ),
+            Some(config) => Some(Arc::new(
+                mocap_udp::UdpStream::start_with_tokens(
+                    Arc::clone(&self.store),
+                    config,
+                    tokens,
+                    stopped,
+                )
+                .context("udp")?,
+            )),
             None => None,
         };
         let vmc = if self.config.vmc.is_empty() {
             None
         } else {
-            Some(
+            Some(Arc::new(
                 mocap_udp::VmcSender::start(&self.store, &self.config.vmc, stopped)
                     .context("vmc")?,
-            )
+            ))
         };
         Ok((udp, vmc))
     }
+}
 
-    fn pipeline(
-        &self,
-        writer: FrameWriter,
-        index: usize,
-    ) -> anyhow::Result<(AvatarPipeline, PipelineHandle)> {
-        let id = writer.frames().id();
-        let avatar = self
-            .config
-            .avatars
-            .iter()
-            .find(|a| a.id == id.0)
-            .with_context(|| format!("source[{index}]: avatar {id} is not configured"))?;
-        let solver = SolverConfig {
-            auto_calibrate: avatar.auto_calibrate.pose(),
-            ..SolverConfig::default()
+/// Serves `/metrics` until `stopped` turns true.
+fn serve_metrics(
+    metrics: &DaemonMetrics,
+    listener: TcpListener,
+    mut stopped: tokio::sync::watch::Receiver<bool>,
+) -> tokio::task::JoinHandle<mocap_metrics::Result<()>> {
+    if let Ok(addr) = listener.local_addr() {
+        tracing::info!(%addr, "metrics at http://{addr}/metrics");
+    }
+    tokio::spawn(mocap_metrics::serve_metrics(
+        listener,
+        Arc::clone(metrics.registry()),
+        async move {
+            let _ = stopped.wait_for(|&s| s).await;
+        },
+    ))
+}
+
+/// Reloads the config file on every SIGHUP until aborted.
+async fn reload_on_sighup(control: Arc<DaemonControl>) {
+    #[cfg(unix)]
+    {
+        use tokio::signal::unix::{SignalKind, signal};
+        let Ok(mut hangups) = signal(SignalKind::hangup()) else {
+            tracing::warn!("cannot install the SIGHUP handler; reload through the Reload RPC");
+            return;
         };
-        let file = self
-            .config
-            .state_dir
-            .as_ref()
-            .map(|d| d.join(format!("avatar-{}.calibration.json", id.0)));
-        AvatarPipeline::new(
-            writer,
-            &avatar.fusion,
-            avatar.use_magnetometer,
-            solver,
-            file,
-        )
-        .with_context(|| format!("avatar {id}"))
+        while hangups.recv().await.is_some() {
+            tracing::info!("SIGHUP: reloading the configuration");
+            if let Err(status) = control.reload().await {
+                tracing::error!(error = status.message(), "reload failed");
+            }
+        }
+    }
+    #[cfg(not(unix))]
+    drop(control);
+}
+
+/// Tells the service manager the daemon is alive (at half its watchdog interval) and how it is
+/// doing, until aborted.
+async fn heartbeat(control: Arc<DaemonControl>, store: Arc<Store>, notifier: ServiceNotifier) {
+    let watchdog = notifier.watchdog_interval().map(|d| d / 2);
+    let tick = watchdog.map_or(STATUS_INTERVAL, |w| w.min(STATUS_INTERVAL));
+    let mut ticks = tokio::time::interval(tick);
+    let mut since_status = Duration::ZERO;
+    loop {
+        ticks.tick().await;
+        if watchdog.is_some() {
+            notifier.watchdog();
+        }
+        since_status += tick;
+        if since_status >= STATUS_INTERVAL {
+            since_status = Duration::ZERO;
+            notifier.status(&status_line(&control, &store));
+        }
     }
 }
 
-fn tempfile_dir() -> anyhow::Result<PathBuf> {
-    let dir = std::env::temp_dir().join(format!("mocapd-{}-{}", std::process::id(), uniq()));
-    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    Ok(dir)
-}
-
-fn uniq() -> u64 {
-    use std::sync::atomic::AtomicU64;
-    static NEXT: AtomicU64 = AtomicU64::new(0);
-    NEXT.fetch_add(1, Ordering::Relaxed)
-}
-
-/// The virtual suit as a hub on a pseudo-terminal whose slave is `link`, on its own thread.
-fn start_virtual_hub(
-    writer: &FrameWriter,
-    link: &std::path::Path,
-    noise: mocap_sim::NoiseLevel,
-    seed: u64,
-    stop: &Arc<AtomicBool>,
-) -> anyhow::Result<JoinHandle<()>> {
-    let spec = writer.frames().spec();
-    let dims: BodyDimensions = spec.dimensions.clone();
-    let mountings = random_mountings(spec.layout.len(), seed);
-    let motion = ProceduralMotion::new(&dims).with_hold(SIMULATED_HOLD_S);
-    let suit = VirtualSuit::new(motion, dims, spec.layout.clone(), &mountings);
-    let options = HubOptions {
-        rate_hz: spec.rate_hz,
-        noise,
-        seed,
-        ..HubOptions::default()
-    };
-    let mut hub = VirtualHub::new(suit, options);
-    let mut port = HubPort::pty(link)?;
-    let rate = f64::from(spec.rate_hz);
-    let stop = Arc::clone(stop);
-    std::thread::Builder::new()
-        .name(format!("sim-hub-{}", spec.id))
-        .spawn(move || {
-            if let Err(e) = run_virtual_hub(&mut hub, &mut port, rate, &stop, None) {
-                tracing::error!(error = %e, "simulated hub stopped");
-            }
-        })
-        .context("cannot start the simulated hub")
-}
-
-/// A serial source feeding a pipeline, on its own thread (serial reads block).
-fn start_serial_source(
-    path: PathBuf,
-    baud: u32,
-    mut pipeline: AvatarPipeline,
-    stats: Arc<SourceStats>,
-    stop: &Arc<AtomicBool>,
-) -> anyhow::Result<JoinHandle<()>> {
-    let mut config = SerialConfig::new(path);
-    config.baud = baud;
-    let stop = Arc::clone(stop);
-    std::thread::Builder::new()
-        .name("serial-source".to_owned())
-        .spawn(move || {
-            run_serial(&config, &stats, &stop, |event| {
-                if let HubEvent::Sample(sample) = event {
-                    pipeline.on_sample(&sample);
-                }
-            });
-        })
-        .context("cannot start a serial source")
+/// "avatars: 3; sources connected: 2/3", for `systemctl status`.
+fn status_line(control: &DaemonControl, store: &Store) -> String {
+    let tables = control.tables();
+    let connected = tables
+        .sources
+        .iter()
+        .filter(|s| s.stats.snapshot().connected)
+        .count();
+    format!(
+        "avatars: {}; sources connected: {connected}/{}",
+        store.avatars().len(),
+        tables.sources.len()
+    )
 }

@@ -4,7 +4,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use anyhow::Context as _;
-use mocap_sim::{Motion, VirtualHub};
+use mocap_core::DEFAULT_MODULE_LAYOUT;
+use mocap_sim::{BvhMotion, BvhOptions, Motion, VirtualHub, VirtualSuit, random_mountings};
 use serialport::{SerialPort, TTYPort};
 
 /// Where the virtual hub writes.
@@ -51,6 +52,31 @@ impl HubPort {
     }
 }
 
+/// Reads a BVH clip for the virtual suit: `hold_s` seconds of N-pose calibration hold, then the
+/// clip; `map` a TOML joint-name map, else the built-in map that fits the clip.
+pub fn load_bvh_motion(clip: &Path, map: Option<&Path>, hold_s: f64) -> anyhow::Result<BvhMotion> {
+    let options = BvhOptions {
+        hold_s,
+        ..BvhOptions::default()
+    };
+    BvhMotion::from_file(clip, map, options).with_context(|| format!("motion {}", clip.display()))
+}
+
+/// The virtual suit playing `motion` on the clip's own skeleton, with the default 17-module
+/// layout and seeded uniformly random mountings; and the clip's frame rate, Hz.
+#[must_use]
+pub fn bvh_suit(motion: BvhMotion, seed: u64) -> (VirtualSuit<BvhMotion>, f32) {
+    let layout = DEFAULT_MODULE_LAYOUT.to_vec();
+    let mountings = random_mountings(layout.len(), seed);
+    #[allow(clippy::cast_possible_truncation, reason = "a frame rate")]
+    let clip_rate_hz = (1.0 / motion.frame_time_s()) as f32;
+    let dims = motion.dimensions().clone();
+    (
+        VirtualSuit::new(motion, dims, layout, &mountings),
+        clip_rate_hz,
+    )
+}
+
 // A write that cannot go out this soon is dropped, as a hub with a full queue would.
 const WRITE_TIMEOUT: Duration = Duration::from_millis(1);
 
@@ -63,6 +89,8 @@ pub struct HubRunStats {
     pub samples_sent: u64,
     /// Frames dropped because the port would not take them in time.
     pub dropped: u64,
+    /// The tick of the first SAMPLE frame the port took (the host's frame 0).
+    pub first_sample_tick: Option<u64>,
 }
 
 /// Runs `hub` in real time on `port` until `stop` is set or `max_ticks` ticks have passed:
@@ -104,7 +132,8 @@ pub fn run_virtual_hub<M: Motion>(
         if let Some(wait) = due.checked_duration_since(Instant::now()) {
             std::thread::sleep(wait);
         }
-        if hub.streaming().is_some() {
+        let sampled = hub.streaming().is_some();
+        if sampled {
             hub.sample(tick, &mut out)?;
             stats.samples_sent += 1;
         }
@@ -117,7 +146,11 @@ pub fn run_virtual_hub<M: Motion>(
         }
         if !out.is_empty() {
             match port.write_all(&out) {
-                Ok(()) => {}
+                Ok(()) => {
+                    if sampled && stats.first_sample_tick.is_none() {
+                        stats.first_sample_tick = Some(tick);
+                    }
+                }
                 Err(e)
                     if is_pty
                         || matches!(e.kind(), ErrorKind::TimedOut | ErrorKind::WouldBlock) =>

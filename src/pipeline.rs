@@ -4,13 +4,15 @@
 
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, PoisonError, mpsc};
+// The pipeline runs on its source's thread, not in async code.
+use std::time::Instant;
 
 use tokio::sync::oneshot;
 
 use glam::{Quat, Vec3};
 use mocap_core::{
-    AvatarId, BodyDimensions, BodyPartState, BoneId, Frame, ModuleSample, Quaternion, Vector3,
-    forward_kinematics,
+    AvatarId, BodyDimensions, BodyPartState, BoneId, Frame, FrameId, ModuleSample, Quaternion,
+    Vector3, forward_kinematics,
 };
 use mocap_fusion::{Filter, FusionConfig, OrientationFilter as _};
 use mocap_ingest::HubSample;
@@ -18,6 +20,8 @@ use mocap_solver::{
     Calibration, CalibrationPose, CalibrationState, Solver, SolverConfig, SolverError,
 };
 use mocap_store::FrameWriter;
+
+use crate::PipelineMetrics;
 
 /// A request to the pipeline from outside (an RPC), answered on `reply`.
 #[derive(Debug)]
@@ -50,10 +54,14 @@ pub struct AvatarPipeline {
     writer: FrameWriter,
     parts: [BodyPartState; BoneId::COUNT],
     last_frame_id: Option<u64>,
+    // Added to the source's frame ids so that a pipeline restarted on a reload continues the
+    // avatar's ids where the store left them.
+    frame_id_offset: u64,
     commands: mpsc::Receiver<PipelineCommand>,
     calibration_file: Option<PathBuf>,
     state: Arc<Mutex<CalibrationState>>,
     unmapped_warned: bool,
+    metrics: Option<PipelineMetrics>,
 }
 
 /// The outside's handle on a pipeline: its command queue and its calibration state.
@@ -120,23 +128,45 @@ impl AvatarPipeline {
             writer,
             parts: rest_pose(&spec.dimensions),
             last_frame_id: None,
+            frame_id_offset: 0,
             commands,
             calibration_file,
             state,
             unmapped_warned: false,
+            metrics: None,
         };
         Ok((pipeline, handle))
     }
 
+    /// Counts frames and times fusion and solving into `metrics`.
+    #[must_use]
+    pub fn with_metrics(mut self, metrics: PipelineMetrics) -> Self {
+        self.metrics = Some(metrics);
+        self
+    }
+
+    /// The store writer back, once the pipeline's source has stopped (a reload reuses it).
+    #[must_use]
+    pub fn into_writer(self) -> FrameWriter {
+        self.writer
+    }
+
     /// Takes one numbered sample of the hub through fusion and the solver into the store.
     pub fn on_sample(&mut self, hub: &HubSample<'_>) {
-        let elapsed = match self.last_frame_id {
-            Some(last) => hub.frame_id.0.saturating_sub(last),
-            None => 0,
+        let elapsed = if let Some(last) = self.last_frame_id {
+            hub.frame_id.0.saturating_sub(last)
+        } else {
+            if let Ok(newest) = self.writer.frames().latest() {
+                if hub.frame_id.0 <= newest.frame_id.0 {
+                    self.frame_id_offset = newest.frame_id.0 + 1 - hub.frame_id.0;
+                }
+            }
+            0
         };
         self.last_frame_id = Some(hub.frame_id.0);
         #[allow(clippy::cast_precision_loss, reason = "frame gaps are small")]
         let dt_s = elapsed as f32 / self.rate_hz;
+        let fusion_start = self.metrics.as_ref().map(|_| Instant::now());
         let mut modules = Vec::with_capacity(self.layout.len());
         for (index, record) in hub.sample.modules().enumerate() {
             // The hub's HELLO says where module i sits; before it, modules follow the layout.
@@ -183,10 +213,19 @@ impl AvatarPipeline {
             });
         }
         modules.sort_unstable_by_key(|m| m.bone);
+        let fused_at = fusion_start.map(|_| Instant::now());
         self.run_commands(&modules);
         let was_calibrated = self.solver.calibration().is_some();
         let frames = u32::try_from(elapsed.max(1)).unwrap_or(u32::MAX);
-        match self.solver.solve_frames(&modules, frames, &mut self.parts) {
+        let solve_start = self.metrics.as_ref().map(|_| Instant::now());
+        let solved = self.solver.solve_frames(&modules, frames, &mut self.parts);
+        if let (Some(m), Some(start), Some(fused), Some(solving)) =
+            (&self.metrics, fusion_start, fused_at, solve_start)
+        {
+            m.fusion.observe_duration(fused - start);
+            m.solve.observe_duration(solving.elapsed());
+        }
+        match solved {
             Ok(_) => {
                 if !was_calibrated {
                     if let Some(c) = self.solver.calibration() {
@@ -200,13 +239,18 @@ impl AvatarPipeline {
         *self.state.lock().unwrap_or_else(PoisonError::into_inner) = self.solver.state();
         let frame = Frame {
             avatar: self.avatar,
-            frame_id: hub.frame_id,
+            frame_id: FrameId(hub.frame_id.0 + self.frame_id_offset),
             capture_time: hub.capture_time,
             parts: self.parts,
             modules,
         };
-        if let Err(e) = self.writer.push(frame) {
-            tracing::warn!(avatar = %self.avatar, error = %e, "frame not stored");
+        match self.writer.push(frame) {
+            Ok(_) => {
+                if let Some(m) = &self.metrics {
+                    m.frames_in.inc();
+                }
+            }
+            Err(e) => tracing::warn!(avatar = %self.avatar, error = %e, "frame not stored"),
         }
     }
 

@@ -73,6 +73,14 @@ fn every_error_names_its_key() {
             "carrier-pigeon",
         ),
         ("[log]\nformat = \"xml\"\n".to_owned(), "xml"),
+        (
+            "[metrics]\nlisten = \"127.0.0.1:50051\"\n".to_owned(),
+            "metrics.listen",
+        ),
+        ("[metrics]\nport = 9\n".to_owned(), "port"),
+        ("[tls]\nkey = \"k.pem\"\n".to_owned(), "cert"),
+        ("[auth]\ntokens = \"abc\"\n".to_owned(), "tokens"),
+        ("[limits]\nburst = -1\n".to_owned(), "burst"),
     ];
     for (text, key) in cases {
         let message = error_of(&text);
@@ -86,6 +94,51 @@ fn every_error_names_its_key() {
         message.contains("= 0") && message.contains("allowed"),
         "{message}"
     );
+}
+
+#[test]
+fn security_settings_are_checked_with_the_files_they_name() {
+    let security_error = |text: &str| {
+        Config::from_toml(text, "test.toml")
+            .unwrap()
+            .security()
+            .unwrap_err()
+            .to_string()
+    };
+    let cases = [
+        (
+            "[limits]\nrequests_per_second = 0\n",
+            "limits.requests_per_second",
+        ),
+        ("[limits]\nburst = 5\n", "limits.burst"),
+        ("[limits]\nmax_message_bytes = 10\n", "max_message_bytes"),
+        (
+            "[limits]\nmax_concurrent_streams = 0\n",
+            "max_concurrent_streams",
+        ),
+        (
+            "[limits]\nhttp2_keepalive_timeout_seconds = 0\n",
+            "limits.http2_keepalive_timeout_seconds",
+        ),
+        (
+            "[tls]\ncert = \"/nonexistent/c.pem\"\nkey = \"/nonexistent/k.pem\"\n",
+            "tls.cert",
+        ),
+        (
+            "[auth]\ntokens_file = \"/nonexistent/tokens\"\n",
+            "auth.tokens_file",
+        ),
+    ];
+    for (text, key) in cases {
+        let message = security_error(text);
+        assert!(
+            message.contains(key),
+            "error for {key} does not name it: {message}"
+        );
+    }
+    let ok = Config::from_toml("[limits]\nrequests_per_second = 20\n", "t").unwrap();
+    let rate = ok.security().unwrap().serve.rate_limit.unwrap();
+    assert_eq!(rate.burst, 20, "the default burst is one second's worth");
 }
 
 #[test]

@@ -11,13 +11,13 @@ use mocap_core::{BodyDimensions, DEFAULT_MODULE_LAYOUT};
 use mocap_fusion::FilterKind;
 use mocap_proto::v1::{self as pb, inertial_mocap_client::InertialMocapClient};
 use mocap_sim::{
-    BvhMotion, BvhOptions, HubOptions, Motion, NoiseLevel, ProceduralMotion, VirtualHub,
-    VirtualSuit, random_mountings,
+    HubOptions, Motion, NoiseLevel, ProceduralMotion, VirtualHub, VirtualSuit, random_mountings,
 };
 use mocapd::{HubPort, run_virtual_hub};
 use serde_json::{Value, json};
 use tokio_stream::StreamExt as _;
-use tonic::transport::Channel;
+use tonic::service::interceptor::InterceptedService;
+use tonic::transport::{Certificate, Channel, ClientTlsConfig, Identity};
 
 /// Client and tools of mocapd, the inertial motion-capture daemon of T/UWA 022.3-2023.
 #[derive(Debug, Parser)]
@@ -31,9 +31,54 @@ struct Cli {
         default_value = "http://127.0.0.1:50051"
     )]
     server: String,
+    /// A file holding the bearer token to send (its first line); see docs/security.md.
+    #[arg(long, global = true, env = "MOCAP_TOKEN_FILE", value_name = "FILE")]
+    token_file: Option<PathBuf>,
+    /// CA certificate (PEM) to verify an `https://` server with; default: the system's roots.
+    #[arg(long, global = true, env = "MOCAP_CA_CERT", value_name = "FILE")]
+    ca_cert: Option<PathBuf>,
+    /// Client certificate (PEM) for a server that requires one (mutual TLS); needs --client-key.
+    #[arg(
+        long,
+        global = true,
+        env = "MOCAP_CLIENT_CERT",
+        value_name = "FILE",
+        requires = "client_key"
+    )]
+    client_cert: Option<PathBuf>,
+    /// The client certificate's private key (PEM).
+    #[arg(
+        long,
+        global = true,
+        env = "MOCAP_CLIENT_KEY",
+        value_name = "FILE",
+        requires = "client_cert"
+    )]
+    client_key: Option<PathBuf>,
     #[command(subcommand)]
     command: Command,
 }
+
+/// Adds `authorization: Bearer TOKEN` to every call when a token is configured.
+#[derive(Debug, Clone)]
+struct BearerToken(Option<tonic::metadata::MetadataValue<tonic::metadata::Ascii>>);
+
+impl tonic::service::Interceptor for BearerToken {
+    fn call(
+        &mut self,
+        mut request: tonic::Request<()>,
+    ) -> Result<tonic::Request<()>, tonic::Status> {
+        if let Some(value) = &self.0 {
+            request
+                .metadata_mut()
+                .insert("authorization", value.clone());
+        }
+        Ok(request)
+    }
+}
+
+/// A client of the daemon, with its token.
+type Client = InertialMocapClient<InterceptedService<Channel, BearerToken>>;
 
 #[derive(Debug, Subcommand)]
 enum Command {
@@ -91,6 +136,8 @@ enum Command {
     },
     /// Each source's statistics (frames, CRC failures, resyncs, gaps, reconnects) as JSON.
     Sources,
+    /// Makes the daemon re-read its config file (as SIGHUP does); prints what changed as JSON.
+    Reload,
     /// Fuse a recorded IMU (CSV, optionally gzip) into orientations offline.
     Fuse {
         /// Input CSV: columns found by header name (`t`, `gyr_x..z`, `acc_x..z`, `mag_x..z`).
@@ -292,7 +339,7 @@ fn timecode_pb(t: Timecode) -> pb::Timecode {
 
 /// One 10-x call as JSON: the served frame's id and time, and the answer.
 async fn get(
-    client: &mut InertialMocapClient<Channel>,
+    client: &mut Client,
     what: Interface,
     request: pb::BoneRequest,
 ) -> Result<Value, tonic::Status> {
@@ -343,10 +390,45 @@ fn status_error(status: &tonic::Status) -> anyhow::Error {
     anyhow::anyhow!("{:?}: {}", status.code(), status.message())
 }
 
-async fn connect(server: &str) -> anyhow::Result<InertialMocapClient<Channel>> {
-    InertialMocapClient::connect(server.to_owned())
+async fn connect(cli: &Cli) -> anyhow::Result<Client> {
+    let server = &cli.server;
+    let read = |path: &PathBuf| {
+        std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))
+    };
+    let mut endpoint = Channel::from_shared(server.clone())
+        .with_context(|| format!("--server {server}: not a URL (http://HOST:PORT or https://…)"))?;
+    if server.starts_with("https://") {
+        let mut tls = ClientTlsConfig::new().with_enabled_roots();
+        if let Some(ca) = &cli.ca_cert {
+            tls = tls.ca_certificate(Certificate::from_pem(read(ca)?));
+        }
+        if let (Some(cert), Some(key)) = (&cli.client_cert, &cli.client_key) {
+            tls = tls.identity(Identity::from_pem(read(cert)?, read(key)?));
+        }
+        endpoint = endpoint.tls_config(tls).context("TLS settings")?;
+    } else if cli.ca_cert.is_some() || cli.client_cert.is_some() {
+        bail!("--ca-cert and --client-cert need an https:// --server");
+    }
+    let token = match &cli.token_file {
+        Some(path) => {
+            let text = String::from_utf8(read(path)?)
+                .with_context(|| format!("{}: not UTF-8", path.display()))?;
+            let token = text.lines().next().unwrap_or_default().trim();
+            let value = format!("Bearer {token}")
+                .parse()
+                .with_context(|| format!("{}: the token is not printable ASCII", path.display()))?;
+            Some(value)
+        }
+        None => None,
+    };
+    let channel = endpoint
+        .connect()
         .await
-        .with_context(|| format!("cannot reach mocapd at {server}"))
+        .with_context(|| format!("cannot reach mocapd at {server}"))?;
+    Ok(InertialMocapClient::with_interceptor(
+        channel,
+        BearerToken(token),
+    ))
 }
 
 fn frame_request(select: &Select) -> pb::GetFrameRequest {
@@ -362,7 +444,7 @@ fn frame_request(select: &Select) -> pb::GetFrameRequest {
 }
 
 async fn watch(
-    client: &mut InertialMocapClient<Channel>,
+    client: &mut Client,
     request: pb::SubscribeFramesRequest,
     count: Option<u64>,
 ) -> anyhow::Result<()> {
@@ -436,21 +518,14 @@ fn sim(args: &SimArgs, stop: &AtomicBool) -> anyhow::Result<()> {
         (None, Some(link)) => HubPort::pty(link)?,
         (None, None) => bail!("pass --port PATH or --pty LINK"),
     };
-    let layout = DEFAULT_MODULE_LAYOUT.to_vec();
-    let mountings = random_mountings(layout.len(), args.seed);
     if let Some(clip) = &args.motion {
-        let options = BvhOptions {
-            hold_s: args.hold,
-            ..BvhOptions::default()
-        };
-        let motion = BvhMotion::from_file(clip, args.map.as_deref(), options)
+        let motion = mocapd::load_bvh_motion(clip, args.map.as_deref(), args.hold)
             .with_context(|| format!("--motion {}", clip.display()))?;
-        #[allow(clippy::cast_possible_truncation, reason = "a frame rate")]
-        let clip_rate = (1.0 / motion.frame_time_s()) as f32;
-        let dims = motion.dimensions().clone();
-        let suit = VirtualSuit::new(motion, dims, layout, &mountings);
+        let (suit, clip_rate) = mocapd::bvh_suit(motion, args.seed);
         run_hub(suit, args, args.rate.unwrap_or(clip_rate), &mut port, stop)
     } else {
+        let layout = DEFAULT_MODULE_LAYOUT.to_vec();
+        let mountings = random_mountings(layout.len(), args.seed);
         let dims = BodyDimensions::default();
         let motion = ProceduralMotion::new(&dims).with_hold(args.hold);
         let suit = VirtualSuit::new(motion, dims, layout, &mountings);
@@ -523,23 +598,34 @@ async fn main() -> anyhow::Result<()> {
             });
             tokio::task::spawn_blocking(move || sim(&args, &stop)).await??;
         }
-        command => client_command(&cli.server, command).await?,
+        _ => {
+            let mut client = connect(&cli).await?;
+            client_command(&mut client, cli.command).await?;
+        }
     }
     Ok(())
 }
 
+fn reload_json(r: &pb::ReloadResponse) -> Value {
+    json!({
+        "added": r.added,
+        "removed": r.removed,
+        "restarted": r.restarted,
+        "unchanged": r.unchanged,
+        "needs_restart": r.needs_restart,
+    })
+}
+
 /// The commands that talk to a daemon.
-async fn client_command(server: &str, command: Command) -> anyhow::Result<()> {
+async fn client_command(client: &mut Client, command: Command) -> anyhow::Result<()> {
     match command {
         Command::Get { what, select, bone } => {
-            let mut client = connect(server).await?;
-            let value = get(&mut client, what, bone_request(&select, bone))
+            let value = get(client, what, bone_request(&select, bone))
                 .await
                 .map_err(|s| status_error(&s))?;
             println!("{value}");
         }
         Command::Frame { select } => {
-            let mut client = connect(server).await?;
             let f = client
                 .get_frame(frame_request(&select))
                 .await
@@ -557,7 +643,6 @@ async fn client_command(server: &str, command: Command) -> anyhow::Result<()> {
             if decimation == 0 {
                 bail!("--decimation must be at least 1");
             }
-            let mut client = connect(server).await?;
             let request = pb::SubscribeFramesRequest {
                 avatar_ids: avatars,
                 bone_ids: bones,
@@ -567,10 +652,9 @@ async fn client_command(server: &str, command: Command) -> anyhow::Result<()> {
                     .collect(),
                 decimation,
             };
-            watch(&mut client, request, count).await?;
+            watch(client, request, count).await?;
         }
         Command::Avatars => {
-            let mut client = connect(server).await?;
             let r = client
                 .list_avatars(pb::ListAvatarsRequest {})
                 .await
@@ -578,7 +662,6 @@ async fn client_command(server: &str, command: Command) -> anyhow::Result<()> {
             println!("{}", avatars_json(r.get_ref()));
         }
         Command::Calibrate { avatar, pose } => {
-            let mut client = connect(server).await?;
             let pose = if pose == "t" {
                 pb::CalibrationPose::T
             } else {
@@ -594,7 +677,6 @@ async fn client_command(server: &str, command: Command) -> anyhow::Result<()> {
             println!("{}", calibration_json(r.get_ref()));
         }
         Command::ResetHeading { avatar } => {
-            let mut client = connect(server).await?;
             let r = client
                 .reset_heading(pb::ResetHeadingRequest { avatar_id: avatar })
                 .await
@@ -602,7 +684,6 @@ async fn client_command(server: &str, command: Command) -> anyhow::Result<()> {
             println!("{}", calibration_json(r.get_ref()));
         }
         Command::Sources => {
-            let mut client = connect(server).await?;
             let r = client
                 .list_sources(pb::ListSourcesRequest {})
                 .await
@@ -610,8 +691,14 @@ async fn client_command(server: &str, command: Command) -> anyhow::Result<()> {
             let sources: Vec<Value> = r.get_ref().sources.iter().map(source_json).collect();
             println!("{}", json!(sources));
         }
+        Command::Reload => {
+            let r = client
+                .reload(pb::ReloadRequest {})
+                .await
+                .map_err(|s| status_error(&s))?;
+            println!("{}", reload_json(r.get_ref()));
+        }
         Command::BodyModel => {
-            let mut client = connect(server).await?;
             let r = client
                 .get_body_model(pb::GetBodyModelRequest {})
                 .await

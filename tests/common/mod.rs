@@ -10,6 +10,9 @@ use std::time::{Duration, Instant};
 use mocap_proto::v1::{self as pb, inertial_mocap_client::InertialMocapClient};
 use tonic::transport::Channel;
 
+/// A gRPC client of the daemon.
+pub(crate) type Client = InertialMocapClient<Channel>;
+
 /// A child process killed when dropped.
 pub(crate) struct Proc(pub(crate) Child);
 
@@ -33,14 +36,53 @@ impl Daemon {
         I: IntoIterator<Item = S>,
         S: AsRef<OsStr>,
     {
+        Self::spawn_with_env(args, std::iter::empty::<(&str, &str)>())
+    }
+
+    /// [`Daemon::spawn`] with extra environment variables.
+    pub(crate) fn spawn_with_env<I, S, E, K, V>(args: I, env: E) -> Self
+    where
+        I: IntoIterator<Item = S>,
+        S: AsRef<OsStr>,
+        E: IntoIterator<Item = (K, V)>,
+        K: AsRef<OsStr>,
+        V: AsRef<OsStr>,
+    {
+        let mut command = Command::new(env!("CARGO_BIN_EXE_mocapd"));
+        command.args(args).envs(env);
+        Self::spawn_command(command)
+    }
+
+    /// [`Daemon::spawn_with_env`] with `WATCHDOG_PID` set to the daemon's own pid, as systemd
+    /// sets it (a shell exports its pid, then becomes mocapd).
+    pub(crate) fn spawn_under_watchdog<I, S, E, K, V>(args: I, env: E) -> Self
+    where
+        I: IntoIterator<Item = S>,
+        S: AsRef<OsStr>,
+        E: IntoIterator<Item = (K, V)>,
+        K: AsRef<OsStr>,
+        V: AsRef<OsStr>,
+    {
+        let mut command = Command::new("sh");
+        command
+            .args([
+                "-c",
+                "WATCHDOG_PID=$$ exec \"$0\" \"$@\"",
+                env!("CARGO_BIN_EXE_mocapd"),
+            ])
+            .args(args)
+            .envs(env);
+        Self::spawn_command(command)
+    }
+
+    fn spawn_command(mut command: Command) -> Self {
         let port = std::net::TcpListener::bind("127.0.0.1:0")
             .unwrap()
             .local_addr()
             .unwrap()
             .port();
         let address = format!("127.0.0.1:{port}");
-        let child = Command::new(env!("CARGO_BIN_EXE_mocapd"))
-            .args(args)
+        let child = command
             .args(["--listen", &address])
             .stdout(Stdio::null())
             .stderr(Stdio::null())
@@ -67,6 +109,21 @@ impl Daemon {
             }
             assert!(Instant::now() < deadline, "mocapd did not come up");
             tokio::time::sleep(Duration::from_millis(50)).await;
+        }
+    }
+
+    /// Waits for the process to exit, at most `limit`; its exit status.
+    pub(crate) async fn exited_within(&mut self, limit: Duration) -> std::process::ExitStatus {
+        let deadline = Instant::now() + limit;
+        loop {
+            if let Some(status) = self.proc.0.try_wait().unwrap() {
+                return status;
+            }
+            assert!(
+                Instant::now() < deadline,
+                "mocapd still running after {limit:?}"
+            );
+            tokio::time::sleep(Duration::from_millis(20)).await;
         }
     }
 

@@ -95,10 +95,14 @@ def daemon(tmp_path_factory):
     """mocapd on its simulated suit, holding 2 s of frames so eviction is observable."""
     tmp = tmp_path_factory.mktemp("mocapd")
     config = tmp / "mocapd.toml"
+    metrics_port = free_port()
     config.write_text(
-        """
+        f"""
 [store]
 seconds = 2.0
+
+[metrics]
+listen = "127.0.0.1:{metrics_port}"
 
 [[avatar]]
 id = 0
@@ -111,6 +115,7 @@ avatar = 0
 """
     )
     d = Daemon(["--config", str(config)], tmp)
+    d.metrics_url = f"http://127.0.0.1:{metrics_port}/metrics"
     yield d
     assert d.stop() == 0, "mocapd did not exit cleanly on SIGTERM"
 

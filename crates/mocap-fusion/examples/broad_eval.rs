@@ -314,12 +314,55 @@ fn print_tables(filters: &[FilterKind], results: &[TrialResult]) {
             }
             let n = results.len() as f64;
             println!(
-                "| **mean of {}** | **{:.2}** | **{:.2}** | **{:.2}** |",
+                "| **mean of {}** | **{:.3}** | **{:.3}** | **{:.3}** |",
                 results.len(),
                 sum.total / n,
                 sum.heading / n,
                 sum.inclination / n
             );
+        }
+    }
+    print_split_means(filters, results);
+}
+
+/// Trials on which the default parameters were chosen; the others are held out.
+const TUNING_TRIALS: [&str; 4] = ["02_", "10_", "24_", "30_"];
+
+/// Prints the means over the tuning trials, the held-out trials and all trials.
+fn print_split_means(filters: &[FilterKind], results: &[TrialResult]) {
+    println!(
+        "\n### Means (total / heading / inclination, °)\n\n\
+         | filter | tuning set | held-out set | all |\n|---|---|---|---|"
+    );
+    for &kind in filters {
+        for use_mag in [true, false] {
+            let mut cells = Vec::with_capacity(3);
+            for subset in [Some(true), Some(false), None] {
+                let (mut sum, mut n) = (Errors::default(), 0u32);
+                for (trial, row) in results {
+                    let tuning = TUNING_TRIALS.iter().any(|p| trial.starts_with(p));
+                    if subset.is_some_and(|want| want != tuning) {
+                        continue;
+                    }
+                    if let Some((_, _, e)) =
+                        row.iter().find(|(k, m, _)| *k == kind && *m == use_mag)
+                    {
+                        sum.total += e.total;
+                        sum.heading += e.heading;
+                        sum.inclination += e.inclination;
+                        n += 1;
+                    }
+                }
+                let n = f64::from(n.max(1));
+                cells.push(format!(
+                    "{:.3} / {:.3} / {:.3}",
+                    sum.total / n,
+                    sum.heading / n,
+                    sum.inclination / n
+                ));
+            }
+            let mode = if use_mag { "9D" } else { "6D" };
+            println!("| {kind} {mode} | {} |", cells.join(" | "));
         }
     }
 }

@@ -20,6 +20,8 @@ const DEG: f32 = std::f32::consts::PI / 180.0;
 /// Parameters of [`Vqf`]. Angles and rates are in degrees for readability in configuration files.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(default, deny_unknown_fields)]
+// Independent on/off switches of the filter's mechanisms, set from configuration files.
+#[allow(clippy::struct_excessive_bools)]
 pub struct VqfParams {
     /// Time constant of the accelerometer low-pass in the almost-inertial frame, s (cut-off
     /// `√2 / (2π·τ)`). Larger trusts the gyroscope more.
@@ -89,6 +91,13 @@ pub struct VqfParams {
     /// of `tau_mag_s` and disturbances are judged over tenths of seconds, so a few tens of
     /// milliseconds lose nothing but computation.
     pub mag_update_period_s: f32,
+    /// Estimate the sensor's offset from the centre of rotation and remove the centripetal
+    /// acceleration it causes before the inclination correction.
+    pub lever_arm_estimation: bool,
+    /// Memory of the lever-arm estimate (time constant of its forgetting), s.
+    pub lever_arm_tau_s: f32,
+    /// Largest lever arm accepted, m (assuming the accelerometer is in m/s² or g).
+    pub lever_arm_max_m: f32,
 }
 
 impl Default for VqfParams {
@@ -123,6 +132,9 @@ impl Default for VqfParams {
             mag_max_rejection_time_s: 60.0,
             mag_rejection_factor: 2.0,
             mag_update_period_s: 0.02,
+            lever_arm_estimation: false,
+            lever_arm_tau_s: 20.0,
+            lever_arm_max_m: 0.5,
         }
     }
 }
@@ -143,6 +155,7 @@ impl VqfParams {
             ("mag_norm_threshold", self.mag_norm_threshold),
             ("mag_dip_threshold_deg", self.mag_dip_threshold_deg),
             ("mag_rejection_factor", self.mag_rejection_factor),
+            ("lever_arm_tau_s", self.lever_arm_tau_s),
         ];
         for (name, v) in positive {
             if !(v.is_finite() && v > 0.0) {
@@ -172,6 +185,7 @@ impl VqfParams {
             ),
             ("mag_max_rejection_time_s", self.mag_max_rejection_time_s),
             ("mag_update_period_s", self.mag_update_period_s),
+            ("lever_arm_max_m", self.lever_arm_max_m),
         ];
         for (name, v) in non_negative {
             if !(v.is_finite() && v >= 0.0) {
@@ -270,6 +284,103 @@ struct BiasAccum {
     motion_n: u32,
     rest_z: Vec3A,
     rest_n: u32,
+}
+
+/// Online least-squares estimate of the lever arm `r` (sensor position relative to a point that
+/// stays still while the body rotates, sensor frame): the accelerometer then reads
+/// `g + α×r + ω×(ω×r)`. The centripetal part has a non-zero mean in the almost-inertial frame
+/// under back-and-forth rotation (the tangential part integrates to a velocity change and
+/// averages out), so it is removed before the gravity low-pass.
+#[derive(Debug, Clone, Copy)]
+struct LeverArm {
+    prev_gyro: Vec3A,
+    /// Normal equations `Σ MᵀM`, `Σ Mᵀy` since the last solve, `M = [ω×]² + [α×]`.
+    sum_mtm: Mat3A,
+    sum_mty: Vec3A,
+    n: u32,
+    /// Sample counter: only every `LEVER_EVERY`-th sample enters the normal equations.
+    phase: u32,
+    /// Exponentially forgotten normal equations and their sample weight.
+    mtm: Mat3A,
+    mty: Vec3A,
+    weight: f32,
+    /// Estimate, in accelerometer units · s².
+    r: Vec3A,
+}
+
+impl Default for LeverArm {
+    fn default() -> Self {
+        Self {
+            prev_gyro: Vec3A::ZERO,
+            sum_mtm: Mat3A::ZERO,
+            sum_mty: Vec3A::ZERO,
+            n: 0,
+            phase: 0,
+            mtm: Mat3A::ZERO,
+            mty: Vec3A::ZERO,
+            weight: 0.0,
+            r: Vec3A::ZERO,
+        }
+    }
+}
+
+/// Weight of the prior `r = 0`, (rad/s)⁴ per sample: rotations well below 1 rad/s identify no
+/// lever arm.
+const LEVER_PRIOR: f32 = 0.05;
+
+/// The lever arm changes slowly: every fourth sample is plenty for its normal equations.
+const LEVER_EVERY: u32 = 4;
+
+impl LeverArm {
+    /// Gathers one sample and returns the accelerometer without the centripetal term of the
+    /// current estimate. `q6` is the previous orientation, `g2` the squared gravity.
+    #[inline]
+    fn compensate(&mut self, gyro: Vec3A, accel: Vec3A, q6: Quat, g2: f32, dt_s: f32) -> Vec3A {
+        let alpha = (gyro - self.prev_gyro) * (1.0 / dt_s);
+        self.prev_gyro = gyro;
+        let w2 = gyro.length_squared();
+        // [ω×]² = ωωᵀ − |ω|²·I, plus the skew matrix of α.
+        let m = Mat3A::from_cols(
+            gyro * gyro.x + Vec3A::new(-w2, alpha.z, -alpha.y),
+            gyro * gyro.y + Vec3A::new(-alpha.z, -w2, alpha.x),
+            gyro * gyro.z + Vec3A::new(alpha.y, -alpha.x, -w2),
+        );
+        self.phase += 1;
+        if self.phase >= LEVER_EVERY {
+            self.phase = 0;
+            let g_s = q6.conjugate() * Vec3A::new(0.0, 0.0, g2.sqrt());
+            let y = accel - g_s;
+            let mt = m.transpose();
+            self.sum_mtm += mt * m;
+            self.sum_mty += mt * y;
+            self.n += 1;
+        }
+        accel - m * self.r
+    }
+
+    /// Folds the gathered samples in with forgetting gain `k` and solves for the lever arm.
+    fn solve(&mut self, k: f32, max: f32) {
+        let keep = 1.0 - k;
+        #[allow(clippy::cast_precision_loss)] // sample counts per period are small
+        let n = self.n as f32;
+        self.mtm = self.mtm * keep + self.sum_mtm;
+        self.mty = self.mty * keep + self.sum_mty;
+        self.weight = self.weight * keep + n;
+        self.sum_mtm = Mat3A::ZERO;
+        self.sum_mty = Vec3A::ZERO;
+        self.n = 0;
+        let a = self.mtm + Mat3A::from_diagonal(Vec3::splat(LEVER_PRIOR * self.weight.max(1.0)));
+        let det = a.determinant();
+        if !(det.is_finite() && det > 0.0) {
+            return;
+        }
+        let r = a.inverse() * self.mty;
+        self.r = if r.is_finite() {
+            r.clamp_length_max(max)
+        } else {
+            Vec3A::ZERO
+        };
+    }
 }
 
 /// Accelerometer samples (in I) gathered for the next inclination correction.
@@ -439,6 +550,7 @@ pub struct Vqf {
     /// `q_acc ⊗ q_gyr`, the 6D orientation after the last sample (without lead).
     q6: Quat,
     accum: BiasAccum,
+    lever: LeverArm,
     /// Heading rotation E₆ → E for δ.
     q_heading: Quat,
     /// Output prediction `exp(ω·lead)` applied on the sensor side.
@@ -488,6 +600,7 @@ impl Vqf {
             q6: Quat::IDENTITY,
             q_lead: Quat::IDENTITY,
             accum: BiasAccum::default(),
+            lever: LeverArm::default(),
             q_heading: Quat::IDENTITY,
         }
     }
@@ -547,6 +660,10 @@ impl Vqf {
         self.acc_accum = AccAccum::default();
         self.q6 = self.q_acc;
         self.accum = BiasAccum::default();
+        self.lever = LeverArm {
+            prev_gyro: gyro,
+            ..LeverArm::default()
+        };
         self.q_heading = Quat::IDENTITY;
         self.q_lead = Quat::IDENTITY;
         self.initialised = true;
@@ -653,6 +770,12 @@ impl Vqf {
             return;
         }
         self.accum = BiasAccum::default();
+        if self.params.lever_arm_estimation {
+            let p = &self.params;
+            // Lengths scale with the accelerometer unit: 9.81 m/s² of gravity ↔ `gravity` units.
+            let max = p.lever_arm_max_m / 9.81 * self.gravity_sq.sqrt();
+            self.lever.solve(lp1_gain(p.lever_arm_tau_s, a.time_s), max);
+        }
         let q = self.c.bias_q_per_s * a.time_s;
         self.bias_p.x_axis.x += q;
         self.bias_p.y_axis.y += q;
@@ -844,8 +967,13 @@ impl OrientationFilter for Vqf {
 
             // Inclination: low-pass in I, then turn the filtered vector to vertical in E₆.
             // The box average over acc_every samples is the low-pass input at that rate.
+            let accel_i = if self.params.lever_arm_estimation {
+                self.lever.compensate(gyro, accel, self.q6, g2, dt_s)
+            } else {
+                accel
+            };
             let aa = &mut self.acc_accum;
-            aa.sum += self.q_gyr * accel;
+            aa.sum += self.q_gyr * accel_i;
             aa.n += 1;
             aa.time_s += dt_s;
             if aa.n >= c.acc_every {

@@ -8,8 +8,8 @@ use tonic::Status;
 /// A pending answer of the daemon's pipeline.
 pub type ControlFuture<T> = Pin<Box<dyn Future<Output = Result<T, Status>> + Send>>;
 
-/// What the service asks of the running daemon beyond the store: calibration and source
-/// statistics. The daemon implements it over its pipelines; without one, those RPCs answer
+/// What the service asks of the running daemon beyond the store: calibration, source
+/// statistics and configuration reloads. The daemon implements it over its pipelines; without one, those RPCs answer
 /// `UNIMPLEMENTED` and avatars report no calibration.
 pub trait Control: Send + Sync + fmt::Debug {
     /// Calibrates an avatar from its next sample in `pose`.
@@ -24,4 +24,6 @@ pub trait Control: Send + Sync + fmt::Debug {
     fn calibration(&self, avatar_id: u32) -> Option<pb::CalibrationStatus>;
     /// Every source with its statistics.
     fn sources(&self) -> Vec<pb::SourceStats>;
+    /// Re-reads the configuration and applies what changed to avatars and sources.
+    fn reload(&self) -> ControlFuture<pb::ReloadResponse>;
 }

@@ -8,9 +8,9 @@ use mocap_store::{AvatarFrames, AvatarSpec, Store};
 use tokio::sync::watch;
 use tonic::{Request, Response, Status};
 
-use crate::Control;
 use crate::convert::{self, FrameSelector};
 use crate::subscribe::{self, Subscription};
+use crate::{Control, StreamStats};
 
 /// The `mocap.v1.InertialMocap` service over a store.
 #[derive(Debug, Clone)]
@@ -18,6 +18,7 @@ pub struct MocapService {
     store: Arc<Store>,
     control: Option<Arc<dyn Control>>,
     shutdown: watch::Receiver<bool>,
+    stream_stats: Arc<StreamStats>,
 }
 
 impl MocapService {
@@ -32,13 +33,21 @@ impl MocapService {
             store,
             control,
             shutdown,
+            stream_stats: Arc::default(),
         }
+    }
+
+    /// Counts the live subscriptions' frames into `stats`.
+    #[must_use]
+    pub fn with_stream_stats(mut self, stats: Arc<StreamStats>) -> Self {
+        self.stream_stats = stats;
+        self
     }
 
     fn control(&self) -> Result<&Arc<dyn Control>, Status> {
         self.control
             .as_ref()
-            .ok_or_else(|| Status::unimplemented("this server runs no pipeline to calibrate"))
+            .ok_or_else(|| Status::unimplemented("this server runs no capture pipeline (calibration, sources and reloads need the daemon)"))
     }
 
     fn avatar(&self, avatar_id: u32) -> Result<Arc<AvatarFrames>, Status> {
@@ -218,6 +227,7 @@ impl InertialMocap for MocapService {
         Ok(Response::new(subscribe::stream(
             &avatars,
             subscription,
+            &self.stream_stats,
             self.shutdown.clone(),
         )))
     }
@@ -295,5 +305,13 @@ impl InertialMocap for MocapService {
             .map(|c| c.sources())
             .unwrap_or_default();
         Ok(Response::new(pb::ListSourcesResponse { sources }))
+    }
+
+    async fn reload(
+        &self,
+        _request: Request<pb::ReloadRequest>,
+    ) -> Result<Response<pb::ReloadResponse>, Status> {
+        let changes = self.control()?.reload().await?;
+        Ok(Response::new(changes))
     }
 }

@@ -15,6 +15,7 @@ use tokio_stream::wrappers::BroadcastStream;
 use tokio_stream::wrappers::errors::BroadcastStreamRecvError;
 use tonic::Status;
 
+use crate::StreamStats;
 use crate::convert;
 
 /// What one subscriber asked for.
@@ -68,47 +69,51 @@ impl Subscription {
     /// The frame as this subscriber asked for it.
     fn message(&self, frame: &Frame) -> pb::Frame {
         let parts = if self.body.iter().any(|&b| b) {
-            BoneId::all()
-                .filter(|&b| self.wants(b))
-                .map(|b| {
-                    let mut part = convert::body_part(b, frame.part(b));
-                    let [position, posture, velocity] = self.body;
-                    if !position {
-                        part.body_position = None;
-                    }
-                    if !posture {
-                        part.body_posture = None;
-                    }
-                    if !velocity {
-                        part.body_velocity = None;
-                    }
-                    part
-                })
-                .collect()
+            // Sized up front: a filtered iterator would grow the vector by doubling, five
+            // reallocations for every message of every subscriber.
+            let mut parts = Vec::with_capacity(self.parts.count_ones() as usize);
+            parts.extend(BoneId::all().filter(|&b| self.wants(b)).map(|b| {
+                let mut part = convert::body_part(b, frame.part(b));
+                let [position, posture, velocity] = self.body;
+                if !position {
+                    part.body_position = None;
+                }
+                if !posture {
+                    part.body_posture = None;
+                }
+                if !velocity {
+                    part.body_velocity = None;
+                }
+                part
+            }));
+            parts
         } else {
             Vec::new()
         };
         let modules = if self.sensor.iter().any(|&s| s) {
-            frame
-                .modules
-                .iter()
-                .filter(|m| self.wants(m.bone))
-                .map(|m| {
-                    let mut module = convert::module(m);
-                    let [posture, acceleration, angular_velocity, valid] = self.sensor;
-                    if !posture {
-                        module.sensor_posture = None;
-                    }
-                    if !acceleration {
-                        module.sensor_acceleration = None;
-                    }
-                    if !angular_velocity {
-                        module.sensor_angular_velocity = None;
-                    }
-                    module.sensor_valid &= valid;
-                    module
-                })
-                .collect()
+            let mut modules = Vec::with_capacity(frame.modules.len());
+            modules.extend(
+                frame
+                    .modules
+                    .iter()
+                    .filter(|m| self.wants(m.bone))
+                    .map(|m| {
+                        let mut module = convert::module(m);
+                        let [posture, acceleration, angular_velocity, valid] = self.sensor;
+                        if !posture {
+                            module.sensor_posture = None;
+                        }
+                        if !acceleration {
+                            module.sensor_acceleration = None;
+                        }
+                        if !angular_velocity {
+                            module.sensor_angular_velocity = None;
+                        }
+                        module.sensor_valid &= valid;
+                        module
+                    }),
+            );
+            modules
         } else {
             Vec::new()
         };
@@ -125,22 +130,40 @@ impl Subscription {
 pub(crate) fn stream(
     avatars: &[Arc<AvatarFrames>],
     subscription: Subscription,
+    stats: &Arc<StreamStats>,
     mut shutdown: watch::Receiver<bool>,
 ) -> Pin<Box<dyn Stream<Item = Result<pb::FrameUpdate, Status>> + Send>> {
     let mut feeds = StreamMap::new();
+    let mut counters = HashMap::new();
     for avatar in avatars {
-        feeds.insert(avatar.id().0, BroadcastStream::new(avatar.subscribe()));
+        let id = avatar.id().0;
+        feeds.insert(id, BroadcastStream::new(avatar.subscribe()));
+        counters.insert(id, stats.avatar(id));
     }
+    let open = stats.open();
     let mut skipped: HashMap<u32, u64> = HashMap::new();
-    let updates = tokio_stream::StreamExt::filter_map(feeds, move |(avatar, item)| match item {
-        Ok(frame) if frame.frame_id.0 % subscription.decimation == 0 => Some(Ok(pb::FrameUpdate {
-            frame: Some(subscription.message(&frame)),
-            skipped: skipped.remove(&avatar).unwrap_or(0),
-        })),
-        Ok(_) => None,
-        Err(BroadcastStreamRecvError::Lagged(n)) => {
-            *skipped.entry(avatar).or_default() += n;
-            None
+    let updates = tokio_stream::StreamExt::filter_map(feeds, move |(avatar, item)| {
+        // Lives as long as the stream: the subscription counts as open until then.
+        let _open = &open;
+        let counters = counters.get(&avatar);
+        match item {
+            Ok(frame) if frame.frame_id.0 % subscription.decimation == 0 => {
+                if let Some(c) = counters {
+                    c.sent();
+                }
+                Some(Ok(pb::FrameUpdate {
+                    frame: Some(subscription.message(&frame)),
+                    skipped: skipped.remove(&avatar).unwrap_or(0),
+                }))
+            }
+            Ok(_) => None,
+            Err(BroadcastStreamRecvError::Lagged(n)) => {
+                if let Some(c) = counters {
+                    c.skipped(n);
+                }
+                *skipped.entry(avatar).or_default() += n;
+                None
+            }
         }
     });
     let stop = async move {

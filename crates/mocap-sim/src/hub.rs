@@ -2,7 +2,7 @@
 //! the host commands. No I/O: the caller moves the bytes.
 
 use glam::{Quat, Vec3};
-use mocap_core::{AvatarId, CaptureTime, FrameId};
+use mocap_core::ModuleSample;
 use mocap_wire::{
     Ack, AckResult, BodyPartMap, Content, Decoder, FirmwareVersion, Frame as WireFrame, Heartbeat,
     Hello, HubState, Message, ModuleSample as WireModule, ModuleStatus, RawImu, Sample,
@@ -50,6 +50,8 @@ pub struct VirtualHub<M> {
     noise: SensorNoise,
     decoder: Decoder,
     streaming: Option<Content>,
+    // Per-tick buffers, kept to spare an allocation per sample.
+    truth: Vec<ModuleSample>,
     records: Vec<WireModule>,
 }
 
@@ -65,6 +67,7 @@ impl<M: Motion> VirtualHub<M> {
             noise,
             decoder: Decoder::new(),
             streaming: None,
+            truth: Vec::with_capacity(modules),
             records: Vec::with_capacity(modules),
         }
     }
@@ -220,11 +223,10 @@ impl<M: Motion> VirtualHub<M> {
     pub fn sample(&mut self, tick: u64, out: &mut Vec<u8>) -> Result<(), mocap_wire::Error> {
         let content = self.streaming.unwrap_or(Content::IMU_MAG);
         let t_s = tick as f64 / f64::from(self.options.rate_hz);
-        let truth = self
-            .suit
-            .sample(AvatarId(0), FrameId(tick), CaptureTime(0), t_s);
+        self.truth.clear();
+        self.suit.module_samples(t_s, &mut self.truth);
         self.records.clear();
-        for (i, m) in truth.modules.iter().enumerate() {
+        for (i, m) in self.truth.iter().enumerate() {
             let q = Quat::from(m.orientation);
             let mut gyro = Vec3::from(m.gyro_rad_s);
             let mut accel = Vec3::from(m.accel_g);

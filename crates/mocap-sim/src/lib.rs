@@ -18,6 +18,10 @@
 //!   maps for the CMU, Mixamo and Table 1 conventions, or a TOML map file), and [`BvhMotion`]
 //!   plays the clip retargeted onto the 59 parts after a calibration hold ([`BvhOptions`]).
 //!
+//! - Scoring: [`Scorer`] compares solved body-part states with the true ones frame by frame
+//!   (orientation of the sensored parts, root-relative key points, root trajectory, foot slide
+//!   per contact) into a [`MotionScore`]; used by the solver's and the daemon's evaluations.
+//!
 //! Derivatives are central differences in `f64` over ±1 ms of the motion, which is smooth, so
 //! the signals agree with the states to well below sensor noise.
 //!
@@ -27,6 +31,7 @@ mod bvh;
 mod hub;
 mod motion;
 mod noise;
+mod score;
 mod suit;
 
 pub use bvh::{
@@ -35,4 +40,5 @@ pub use bvh::{
 pub use hub::{HubOptions, VirtualHub};
 pub use motion::{Motion, Pose, ProceduralMotion};
 pub use noise::{NoiseLevel, SensorNoise};
+pub use score::{ContactCriteria, MotionScore, Scorer, percentile};
 pub use suit::{VirtualSuit, default_mountings, random_mountings};

@@ -18,6 +18,9 @@ pub struct VirtualSuit<M> {
     dimensions: BodyDimensions,
     layout: Vec<BoneId>,
     mountings: Vec<DQuat>,
+    // The modules' parts and their ancestors, parents first: all the kinematics the module
+    // signals need (for the 17-module layout about a third of the 59 parts; no finger).
+    module_chain: Vec<BoneId>,
 }
 
 /// Fixed mounting rotations for a layout (module frame relative to its part's frame): each module
@@ -71,11 +74,25 @@ impl<M: Motion> VirtualSuit<M> {
         mountings: &[Quat],
     ) -> Self {
         let mountings = mountings.iter().map(|q| q.as_dquat()).collect();
+        let mut needed = [false; BoneId::COUNT];
+        for &bone in &layout {
+            let mut at = Some(bone);
+            while let Some(b) = at {
+                needed[b.index()] = true;
+                at = b.parent();
+            }
+        }
+        let module_chain = DEPTH_FIRST
+            .iter()
+            .copied()
+            .filter(|b| needed[b.index()])
+            .collect();
         Self {
             motion,
             dimensions,
             layout,
             mountings,
+            module_chain,
         }
     }
 
@@ -97,14 +114,16 @@ impl<M: Motion> VirtualSuit<M> {
         self.mountings.iter().map(|q| q.as_quat()).collect()
     }
 
-    fn kinematics(&self, t_s: f64) -> Kinematics {
+    /// World orientations and positions at `t_s` of `bones`, which list every part's parent
+    /// before the part; the other parts are left at identity and the origin.
+    fn kinematics(&self, t_s: f64, bones: &[BoneId]) -> Kinematics {
         let Pose {
             root_position_m,
             local_rotations,
         } = self.motion.pose(t_s);
         let mut orientations = [DQuat::IDENTITY; BoneId::COUNT];
         let mut positions = [DVec3::ZERO; BoneId::COUNT];
-        for &bone in &DEPTH_FIRST {
+        for &bone in bones {
             let i = bone.index();
             match bone.parent() {
                 None => {
@@ -143,9 +162,9 @@ impl<M: Motion> VirtualSuit<M> {
         capture_time: CaptureTime,
         t_s: f64,
     ) -> Frame {
-        let before = self.kinematics(t_s - H_S);
-        let now = self.kinematics(t_s);
-        let after = self.kinematics(t_s + H_S);
+        let before = self.kinematics(t_s - H_S, &DEPTH_FIRST);
+        let now = self.kinematics(t_s, &DEPTH_FIRST);
+        let after = self.kinematics(t_s + H_S, &DEPTH_FIRST);
 
         let mut parts = [BodyPartState::default(); BoneId::COUNT];
         for (i, part) in parts.iter_mut().enumerate() {
@@ -157,40 +176,8 @@ impl<M: Motion> VirtualSuit<M> {
             };
         }
 
-        let gravity_m_s2 = DVec3::new(0.0, 0.0, -f64::from(STANDARD_GRAVITY_M_S2));
-        let modules = self
-            .layout
-            .iter()
-            .zip(&self.mountings)
-            .map(|(&bone, &mounting)| {
-                let i = bone.index();
-                let lever = self.module_lever_m(bone);
-                let at = |k: &Kinematics| {
-                    (
-                        k.orientations[i] * mounting,
-                        k.positions[i] + k.orientations[i] * lever,
-                    )
-                };
-                let ((q0, p0), (q1, p1), (q2, p2)) = (at(&before), at(&now), at(&after));
-                // Body-frame angular velocity: q(t+h) = q(t-h) · exp(ω·2h).
-                let delta = (q0.conjugate() * q2).normalize();
-                let delta = if delta.w < 0.0 { -delta } else { delta };
-                let gyro = delta.xyz()
-                    * (2.0 * delta.w.clamp(-1.0, 1.0).acos() / delta.xyz().length().max(1e-300))
-                    / (2.0 * H_S);
-                let accel_world = (p2 - 2.0 * p1 + p0) / (H_S * H_S);
-                let specific_force = q1.conjugate() * (accel_world - gravity_m_s2);
-                ModuleSample {
-                    orientation: q1.as_quat().normalize().into(),
-                    accel_g: Vector3::from(
-                        (specific_force / f64::from(STANDARD_GRAVITY_M_S2)).as_vec3(),
-                    ),
-                    gyro_rad_s: Vector3::from(gyro.as_vec3()),
-                    bone,
-                    valid: true,
-                }
-            })
-            .collect();
+        let mut modules = Vec::with_capacity(self.layout.len());
+        self.push_modules([&before, &now, &after], &mut modules);
 
         Frame {
             avatar,
@@ -199,5 +186,55 @@ impl<M: Motion> VirtualSuit<M> {
             parts,
             modules,
         }
+    }
+
+    /// The modules' exact signals `t_s` seconds into the motion, in layout order, appended to
+    /// `out`: the `modules` of [`VirtualSuit::sample`], without the body parts (only the
+    /// modules' parts and their ancestors are posed).
+    pub fn module_samples(&self, t_s: f64, out: &mut Vec<ModuleSample>) {
+        let chain = &self.module_chain;
+        let before = self.kinematics(t_s - H_S, chain);
+        let now = self.kinematics(t_s, chain);
+        let after = self.kinematics(t_s + H_S, chain);
+        self.push_modules([&before, &now, &after], out);
+    }
+
+    /// Module signals from the kinematics `H_S` before, at and `H_S` after the instant.
+    fn push_modules(&self, [before, now, after]: [&Kinematics; 3], out: &mut Vec<ModuleSample>) {
+        let gravity_m_s2 = DVec3::new(0.0, 0.0, -f64::from(STANDARD_GRAVITY_M_S2));
+        out.extend(
+            self.layout
+                .iter()
+                .zip(&self.mountings)
+                .map(|(&bone, &mounting)| {
+                    let i = bone.index();
+                    let lever = self.module_lever_m(bone);
+                    let at = |k: &Kinematics| {
+                        (
+                            k.orientations[i] * mounting,
+                            k.positions[i] + k.orientations[i] * lever,
+                        )
+                    };
+                    let ((q0, p0), (q1, p1), (q2, p2)) = (at(before), at(now), at(after));
+                    // Body-frame angular velocity: q(t+h) = q(t-h) · exp(ω·2h).
+                    let delta = (q0.conjugate() * q2).normalize();
+                    let delta = if delta.w < 0.0 { -delta } else { delta };
+                    let gyro = delta.xyz()
+                        * (2.0 * delta.w.clamp(-1.0, 1.0).acos()
+                            / delta.xyz().length().max(1e-300))
+                        / (2.0 * H_S);
+                    let accel_world = (p2 - 2.0 * p1 + p0) / (H_S * H_S);
+                    let specific_force = q1.conjugate() * (accel_world - gravity_m_s2);
+                    ModuleSample {
+                        orientation: q1.as_quat().normalize().into(),
+                        accel_g: Vector3::from(
+                            (specific_force / f64::from(STANDARD_GRAVITY_M_S2)).as_vec3(),
+                        ),
+                        gyro_rad_s: Vector3::from(gyro.as_vec3()),
+                        bone,
+                        valid: true,
+                    }
+                }),
+        );
     }
 }

@@ -16,7 +16,10 @@ use glam::{Quat, Vec3};
 use mocap_core::{
     AvatarId, BodyPartState, BoneId, CaptureTime, DEFAULT_MODULE_LAYOUT, FrameId, Vector3,
 };
-use mocap_sim::{BvhMotion, BvhOptions, NoiseLevel, SensorNoise, VirtualSuit};
+use mocap_sim::{
+    BvhMotion, BvhOptions, ContactCriteria, MotionScore, NoiseLevel, Scorer, SensorNoise,
+    VirtualSuit,
+};
 use mocap_solver::{FootGeometry, Solver, SolverConfig};
 
 struct Args {
@@ -89,42 +92,11 @@ impl Rng {
     }
 }
 
-#[derive(Default)]
-struct Score {
-    orientation_deg: Vec<f32>,
-    joint_mm: Vec<f32>,
-    root_m: Vec<f32>,
-    path_m: f32,
-    root_end_m: f32,
-    slides_mm: Vec<f32>,
-    truth_slides_mm: Vec<f32>,
-    frames: usize,
-    per_part_mm: Vec<f32>,
-    root_xy_m: Vec<f32>,
-}
-
-fn mean(v: &[f32]) -> f32 {
-    v.iter().sum::<f32>() / v.len().max(1) as f32
-}
-
-fn percentile(v: &[f32], p: f32) -> f32 {
-    let mut s = v.to_vec();
-    s.sort_by(f32::total_cmp);
-    #[allow(
-        clippy::cast_possible_truncation,
-        clippy::cast_sign_loss,
-        reason = "an index into a non-empty sorted copy"
-    )]
-    let i = ((s.len().max(1) - 1) as f32 * p).round() as usize;
-    s.get(i).copied().unwrap_or(0.0)
-}
-
 fn v(x: Vector3) -> Vec3 {
     Vec3::from(x)
 }
 
-#[allow(clippy::too_many_lines, reason = "one linear evaluation script")]
-fn evaluate(path: &PathBuf, seed: u64, noise_level: NoiseLevel) -> Result<Score, String> {
+fn evaluate(path: &PathBuf, seed: u64, noise_level: NoiseLevel) -> Result<MotionScore, String> {
     let motion = BvhMotion::from_file(path, None, BvhOptions::default())
         .map_err(|e| format!("{}: {e}", path.display()))?;
     let dims = motion.dimensions().clone();
@@ -167,15 +139,7 @@ fn evaluate(path: &PathBuf, seed: u64, noise_level: NoiseLevel) -> Result<Score,
     .map_err(|e| e.to_string())?;
     let mut noise = SensorNoise::new(noise_level, layout.len(), rate_f32, seed);
     let mut out = [BodyPartState::default(); BoneId::COUNT];
-    let mut score = Score::default();
-    let mut previous_truth_root: Option<Vec3> = None;
-    let mut first_offset: Option<Vec3> = None;
-    // Per foot: the open contact interval's start (solved and true ankle).
-    let mut contact_start: [Option<(Vec3, Vec3)>; 2] = [None; 2];
-    let mut contact_max: [(f32, f32); 2] = [(0.0, 0.0); 2];
-    let mut contact_len = [0usize; 2];
-    let mut previous_truth_ankles = [Vec3::ZERO; 2];
-    let feet = [BoneId::RIGHT_FOOT, BoneId::LEFT_FOOT];
+    let mut scorer = Scorer::new(&layout, rate_f32, ContactCriteria::default());
     for k in 0..total {
         let t_s = k as f64 / rate_hz;
         let mut frame = suit.sample(AvatarId(0), FrameId(k), CaptureTime(0), t_s);
@@ -197,77 +161,9 @@ fn evaluate(path: &PathBuf, seed: u64, noise_level: NoiseLevel) -> Result<Score,
                 path.display()
             ));
         }
-        score.frames += 1;
-        let truth = &frame.parts;
-        let root_t = v(truth[0].position_m);
-        let root_s = v(out[0].position_m);
-        for &bone in &layout {
-            let (qs, qt) = (
-                Quat::from(out[bone.index()].orientation),
-                Quat::from(truth[bone.index()].orientation),
-            );
-            score
-                .orientation_deg
-                .push(qs.angle_between(qt).to_degrees());
-        }
-        for i in 0..BoneId::COUNT {
-            let e = (v(out[i].position_m) - root_s) - (v(truth[i].position_m) - root_t);
-            score.joint_mm.push(e.length() * 1000.0);
-            if score.per_part_mm.len() < BoneId::COUNT {
-                score.per_part_mm.resize(BoneId::COUNT, 0.0);
-            }
-            score.per_part_mm[i] += e.length() * 1000.0;
-        }
-        // Root: the hold pins both at the start; measure from the clip's first frame.
-        let offset = *first_offset.get_or_insert(root_s - root_t);
-        let root_error = (root_s - root_t - offset).length();
-        score.root_m.push(root_error);
-        score
-            .root_xy_m
-            .push((root_s - root_t - offset).truncate().length());
-        score.root_end_m = root_error;
-        if let Some(p) = previous_truth_root {
-            score.path_m += (root_t - p).truncate().length();
-        }
-        previous_truth_root = Some(root_t);
-        // Foot slide over the clip's own contacts (ankle slow and low), excess over the truth.
-        for (f, &foot) in feet.iter().enumerate() {
-            let at = v(truth[foot.index()].position_m);
-            let ankle_speed = (at - previous_truth_ankles[f]).truncate().length() * rate_f32;
-            previous_truth_ankles[f] = at;
-            let low = at.z < dims_ankle_limit(&frame.parts);
-            let as_ = v(out[foot.index()].position_m);
-            if ankle_speed < 0.15 && low {
-                let (s0, t0) = *contact_start[f].get_or_insert((as_, at));
-                let excess = ((as_ - s0) - (at - t0)).truncate().length() * 1000.0;
-                let truth_slide = (at - t0).truncate().length() * 1000.0;
-                contact_max[f].0 = contact_max[f].0.max(excess);
-                contact_max[f].1 = contact_max[f].1.max(truth_slide);
-                contact_len[f] += 1;
-            } else if contact_start[f].take().is_some() {
-                if contact_len[f] >= 12 {
-                    score.slides_mm.push(contact_max[f].0);
-                    score.truth_slides_mm.push(contact_max[f].1);
-                }
-                contact_max[f] = (0.0, 0.0);
-                contact_len[f] = 0;
-            }
-        }
+        scorer.add(&frame.parts, Some(&out));
     }
-    for f in 0..2 {
-        if contact_start[f].is_some() && contact_len[f] >= 12 {
-            score.slides_mm.push(contact_max[f].0);
-            score.truth_slides_mm.push(contact_max[f].1);
-        }
-    }
-    Ok(score)
-}
-
-/// A foot is low when its ankle is within 6 cm of the lower ankle of the frame.
-fn dims_ankle_limit(parts: &[BodyPartState; BoneId::COUNT]) -> f32 {
-    let r = parts[BoneId::RIGHT_FOOT.index()].position_m.z;
-    let l = parts[BoneId::LEFT_FOOT.index()].position_m.z;
-    r.min(l) + 0.06
+    Ok(scorer.finish())
 }
 
 fn main() -> ExitCode {
@@ -280,14 +176,15 @@ fn main() -> ExitCode {
     };
     for clip in &args.clips {
         if !clip.is_file() {
-            eprintln!("clip_eval: clip {} does not exist", clip.display());
+            eprintln!(
+                "clip_eval: clip {} does not exist: pass BVH clips by path (the CMU clips live in \
+                 ../shared/data/motion/ where that data is present)",
+                clip.display()
+            );
             return ExitCode::from(2);
         }
     }
-    println!(
-        "| clip | frames | orientation mean / p95 (°) | joints mean / p95 (mm) | root mean / end (% of path) | path (m) | foot slide per contact mean / max (mm) | contacts |"
-    );
-    println!("|---|---|---|---|---|---|---|---|");
+    println!("{}", MotionScore::TABLE_HEADER);
     for clip in &args.clips {
         match evaluate(clip, args.seed, args.noise) {
             Ok(s) => {
@@ -295,33 +192,11 @@ fn main() -> ExitCode {
                     || clip.display().to_string(),
                     |n| n.to_string_lossy().into_owned(),
                 );
-                println!(
-                    "| {name} | {} | {:.2} / {:.2} | {:.1} / {:.1} | {:.2} / {:.2} | {:.2} | {:.1} / {:.1} | {} |",
-                    s.frames,
-                    mean(&s.orientation_deg),
-                    percentile(&s.orientation_deg, 0.95),
-                    mean(&s.joint_mm),
-                    percentile(&s.joint_mm, 0.95),
-                    100.0 * mean(&s.root_m) / s.path_m.max(1e-6),
-                    100.0 * s.root_end_m / s.path_m.max(1e-6),
-                    s.path_m,
-                    mean(&s.slides_mm),
-                    percentile(&s.slides_mm, 1.0),
-                    s.slides_mm.len(),
-                );
-                if std::env::var_os("CLIP_EVAL_PER_PART").is_some() {
-                    for b in BoneId::all() {
-                        eprint!(
-                            "{}={:.0} ",
-                            b.name(),
-                            s.per_part_mm[b.index()] / s.frames as f32
-                        );
-                    }
-                    eprintln!("\nroot xy mean {:.3} m", mean(&s.root_xy_m));
-                }
+                println!("{}", s.table_row(&name));
                 eprintln!(
-                    "{name}: the clip's own ankle moves {:.1} mm (mean) during the same contacts",
-                    mean(&s.truth_slides_mm)
+                    "{name}: the clip's own ankle moves {:.1} mm (mean) during the same contacts; \
+                     largest slide (foot, first clip frame, frames): {:?}",
+                    s.truth_slide_mean_mm, s.slide_max_at
                 );
             }
             Err(e) => {

@@ -150,8 +150,13 @@ pub struct ContactConfig {
     pub accel_tolerance_g: f32,
     /// How far above the lowest foot point a supporting foot's lowest point may be, m.
     pub height_tolerance_m: f32,
-    /// Over what height difference the contact point moves from heel to toe, m.
-    pub heel_toe_blend_m: f32,
+    /// How far a supporting foot's pivot may make the root's velocity depart from its
+    /// prediction (last velocity plus the hips module's acceleration) before a point higher
+    /// on the sole is preferred, m/s: the speed scale of the pivot choice.
+    pub pivot_speed_tolerance_m_s: f32,
+    /// The height scale of the pivot choice: a sole point this far above the foot's lowest
+    /// point costs as much as a departure of `pivot_speed_tolerance_m_s`, m.
+    pub pivot_height_tolerance_m: f32,
 }
 
 impl Default for ContactConfig {
@@ -160,7 +165,8 @@ impl Default for ContactConfig {
             gyro_threshold_rad_s: 2.0,
             accel_tolerance_g: 0.25,
             height_tolerance_m: 0.03,
-            heel_toe_blend_m: 0.02,
+            pivot_speed_tolerance_m_s: 0.24,
+            pivot_height_tolerance_m: 0.01,
         }
     }
 }

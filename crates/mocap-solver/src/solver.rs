@@ -10,6 +10,7 @@ use crate::{
 
 const NO_SLOT: u8 = u8::MAX;
 const FEET: [BoneId; 2] = [BoneId::RIGHT_FOOT, BoneId::LEFT_FOOT];
+const STANDARD_GRAVITY_M_S2: f32 = 9.806_65;
 
 /// How a part's world orientation is found.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -50,6 +51,8 @@ struct Root {
     /// Heel and toe points of each foot relative to the hips, last frame.
     heel_rel: [Vec3; 2],
     toe_rel: [Vec3; 2],
+    /// The root's horizontal velocity over the last frame, m/s.
+    velocity_m_s: glam::Vec2,
     started: bool,
 }
 
@@ -71,6 +74,8 @@ pub struct Solver {
     latest: Vec<Quat>,
     fresh: Vec<bool>,
     foot_still: [bool; 2],
+    // The hips module's specific force (module frame, g) in the latest frame, if valid.
+    hips_accel_g: Option<Vec3>,
     stillness: Stillness,
     calibration: Option<Calibration>,
     // Per module slot, from the calibration: world_from_earth and mounting⁻¹.
@@ -152,6 +157,7 @@ impl Solver {
             latest: vec![Quat::IDENTITY; n],
             fresh: vec![false; n],
             foot_still: [false; 2],
+            hips_accel_g: None,
             stillness: Stillness::new(config.stillness, n),
             calibration: None,
             align: vec![(Quat::IDENTITY, Quat::IDENTITY); n],
@@ -211,6 +217,7 @@ impl Solver {
         self.fresh.iter_mut().for_each(|f| *f = false);
         let mut still = true;
         self.foot_still = [false; 2];
+        self.hips_accel_g = None;
         for s in samples {
             let slot = self.slot_of[s.bone.index()];
             if slot == NO_SLOT || !s.valid {
@@ -225,6 +232,9 @@ impl Solver {
             self.fresh[slot] = true;
             if motion_of(s, self.stillness.limits()).is_some() {
                 still = false;
+            }
+            if s.bone == BoneId::HIPS {
+                self.hips_accel_g = Some(Vec3::from(s.accel_g)).filter(|a| a.is_finite());
             }
             if let Some(f) = FEET.iter().position(|&b| b == s.bone) {
                 let c = &self.config.contact;
@@ -319,6 +329,7 @@ impl Solver {
             self.root.heel_rel[f] = turn * self.root.heel_rel[f];
             self.root.toe_rel[f] = turn * self.root.toe_rel[f];
         }
+        self.root.velocity_m_s = (turn * self.root.velocity_m_s.extend(0.0)).truncate();
         if let Some(previous) = self.previous.as_mut() {
             let pivot = self.root.position_m;
             for p in previous.iter_mut() {
@@ -385,7 +396,7 @@ impl Solver {
         }
         self.solve_orientations();
         let dt_s = elapsed_frames.max(1) as f32 / self.rate_hz;
-        self.solve_positions();
+        self.solve_positions(dt_s);
         for (i, part) in out.iter_mut().enumerate() {
             let velocity = match &self.previous {
                 Some(prev) => (self.positions[i] - prev[i]) / dt_s,
@@ -424,8 +435,22 @@ impl Solver {
         }
     }
 
+    /// The hips' horizontal acceleration in the world from the hips module, m/s² (zero without
+    /// one).
+    fn hips_acceleration(&self) -> glam::Vec2 {
+        let slot = self.slot_of[BoneId::HIPS.index()];
+        match (self.hips_accel_g, slot) {
+            (Some(f), slot) if slot != NO_SLOT => {
+                let slot = usize::from(slot);
+                let world_from_module = self.align[slot].0 * self.latest[slot];
+                (world_from_module * f * STANDARD_GRAVITY_M_S2).truncate()
+            }
+            _ => glam::Vec2::ZERO,
+        }
+    }
+
     /// Root translation from foot contact, then every key point by forward kinematics.
-    fn solve_positions(&mut self) {
+    fn solve_positions(&mut self, dt_s: f32) {
         let relative =
             mocap_core::forward_kinematics(&self.dimensions, Vec3::ZERO, &self.orientations);
         let mut heel = [Vec3::ZERO; 2];
@@ -443,16 +468,38 @@ impl Solver {
             let c = &self.config.contact;
             // A foot supports the body when its module is stationary (specific force ≈ 1 g, low
             // angular rate) and its lowest point is near the lowest foot point; with no such
-            // foot, the lowest foot does. Each supporting foot proposes the root shift that
-            // keeps its contact point (heel, toe, or between: whichever is lower) fixed.
-            let blend = c.heel_toe_blend_m.max(1e-4);
+            // foot, the lowest foot does.
+            //
+            // Each supporting foot proposes the root shift that keeps one point of its sole
+            // (heel to ball) fixed. Which point: the one whose proposal best continues the
+            // root's motion (its last velocity plus the hips module's acceleration), traded
+            // against how far that point is above the foot's lowest point. A foot rolling
+            // over heel or ball pivots about its lowest point; a foot turning flat on the
+            // floor pivots about whichever point keeps the hips moving smoothly.
+            let predicted = (self.root.velocity_m_s + self.hips_acceleration() * dt_s) * dt_s;
+            let speed_scale = (c.pivot_speed_tolerance_m_s * dt_s).max(1e-6);
+            let height_scale = c.pivot_height_tolerance_m.max(1e-4);
+            let (wv, wz) = (
+                1.0 / (speed_scale * speed_scale),
+                1.0 / (height_scale * height_scale),
+            );
             let mut proposal = [glam::Vec2::ZERO; 2];
             let mut support = [false; 2];
             for f in 0..2 {
-                let w_toe = ((heel[f].z - toe[f].z) / blend + 0.5).clamp(0.0, 1.0);
-                let moved = (1.0 - w_toe) * (heel[f] - self.root.heel_rel[f])
-                    + w_toe * (toe[f] - self.root.toe_rel[f]);
-                proposal[f] = -moved.truncate();
+                let at_heel = -(heel[f] - self.root.heel_rel[f]).truncate();
+                let at_toe = -(toe[f] - self.root.toe_rel[f]).truncate();
+                let along = at_toe - at_heel;
+                let heel_height = heel[f].z - lowest[f];
+                let rise = toe[f].z - heel[f].z;
+                // The cost is quadratic in the sole point s (0 heel, 1 ball): closed form.
+                let num = wv * along.dot(at_heel - predicted) + wz * heel_height * rise;
+                let den = wv * along.length_squared() + wz * rise * rise;
+                let s = if den > 1e-12 {
+                    (-num / den).clamp(0.0, 1.0)
+                } else {
+                    0.5
+                };
+                proposal[f] = at_heel + s * along;
                 support[f] = self.foot_still[f] && lowest[f] <= floor_rel + c.height_tolerance_m;
             }
             if !support[0] && !support[1] {
@@ -464,6 +511,7 @@ impl Solver {
                 .map(|f| proposal[f])
                 .sum::<glam::Vec2>()
                 / count;
+            self.root.velocity_m_s = shift / dt_s;
             self.contacts = support;
             self.root.position_m.x += shift.x;
             self.root.position_m.y += shift.y;

@@ -31,6 +31,9 @@ pub const COOKIE_REPLY_LEN: usize = 48;
 pub const ACK_LEN: usize = 32;
 /// Length of the opaque cookie a client echoes.
 pub const COOKIE_LEN: usize = 24;
+/// Most bytes of the bearer token a subscribe may carry after its 64 bytes (a `u16` length,
+/// then the token).
+pub const MAX_SUBSCRIBE_TOKEN_LEN: usize = 256;
 
 /// Which per-part fields a frame datagram carries. In a part record they follow in bit order:
 /// position (3 × f32), orientation (4 × f32, x y z w), velocity (3 × f32).
@@ -412,7 +415,10 @@ pub fn decode(datagram: &[u8]) -> Result<Packet> {
             Ok(Packet::Cookie(params(datagram)?, cookie(datagram)))
         }
         3 => {
-            expect(CLIENT_MESSAGE_LEN)?;
+            // 64 bytes, or 64 followed by a length-prefixed token.
+            if datagram.len() != CLIENT_MESSAGE_LEN {
+                expect(subscribe_len(datagram))?;
+            }
             Ok(Packet::Subscribe(params(datagram)?, cookie(datagram)))
         }
         4 => {
@@ -541,6 +547,52 @@ pub fn encode_subscribe(params: &StreamParams, cookie: &[u8; COOKIE_LEN]) -> Vec
     out.extend_from_slice(cookie);
     out.resize(CLIENT_MESSAGE_LEN, 0);
     out
+}
+
+/// A subscribe like [`encode_subscribe`] followed by a bearer token: `u16` length (LE), then
+/// the token's bytes. The daemon needs a control token when it is configured with tokens.
+/// Tokens longer than [`MAX_SUBSCRIBE_TOKEN_LEN`] are refused.
+pub fn encode_subscribe_with_token(
+    params: &StreamParams,
+    cookie: &[u8; COOKIE_LEN],
+    token: &[u8],
+) -> Result<Vec<u8>> {
+    if token.is_empty() || token.len() > MAX_SUBSCRIBE_TOKEN_LEN {
+        return Err(UdpError::Config {
+            key: "subscribe token".to_owned(),
+            value: format!("{} bytes", token.len()),
+            allowed: format!("1..={MAX_SUBSCRIBE_TOKEN_LEN} bytes"),
+        });
+    }
+    let mut out = encode_subscribe(params, cookie);
+    #[allow(
+        clippy::cast_possible_truncation,
+        reason = "at most MAX_SUBSCRIBE_TOKEN_LEN"
+    )]
+    out.extend_from_slice(&(token.len() as u16).to_le_bytes());
+    out.extend_from_slice(token);
+    Ok(out)
+}
+
+/// The length a subscribe with a token trailer must have, from its length field; 0 when the
+/// field is missing or out of range (so it never matches).
+fn subscribe_len(datagram: &[u8]) -> usize {
+    if datagram.len() < CLIENT_MESSAGE_LEN + 2 {
+        return CLIENT_MESSAGE_LEN;
+    }
+    let token_len = usize::from(u16_at(datagram, CLIENT_MESSAGE_LEN));
+    if token_len == 0 || token_len > MAX_SUBSCRIBE_TOKEN_LEN {
+        return CLIENT_MESSAGE_LEN;
+    }
+    CLIENT_MESSAGE_LEN + 2 + token_len
+}
+
+/// The token a subscribe datagram carries after its 64 bytes, if any. Only meaningful for a
+/// datagram that [`decode`]s to [`Packet::Subscribe`].
+#[must_use]
+pub fn subscribe_token(datagram: &[u8]) -> Option<&[u8]> {
+    let len = subscribe_len(datagram);
+    (len > CLIENT_MESSAGE_LEN && datagram.len() == len).then(|| &datagram[CLIENT_MESSAGE_LEN + 2..])
 }
 
 /// A client's unsubscribe with a valid cookie (64 bytes, zero padded).

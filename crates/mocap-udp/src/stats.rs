@@ -93,6 +93,9 @@ pub struct HandshakeStats {
     pub throttled: u64,
     /// Subscribes or unsubscribes with a cookie that was forged, expired or for another address.
     pub rejected_cookie: u64,
+    /// Subscribes ignored because tokens are configured and the subscribe carried no control
+    /// token (none, an unknown one, or a read-only one).
+    pub rejected_token: u64,
     /// Leases started.
     pub leases_granted: u64,
     /// Leases renewed before they expired.
@@ -113,6 +116,7 @@ pub(crate) struct HandshakeCounters {
     pub(crate) cookies_sent: AtomicU64,
     pub(crate) throttled: AtomicU64,
     pub(crate) rejected_cookie: AtomicU64,
+    pub(crate) rejected_token: AtomicU64,
     pub(crate) leases_granted: AtomicU64,
     pub(crate) leases_renewed: AtomicU64,
     pub(crate) leases_expired: AtomicU64,
@@ -134,6 +138,7 @@ impl HandshakeCounters {
             cookies_sent: get(&self.cookies_sent),
             throttled: get(&self.throttled),
             rejected_cookie: get(&self.rejected_cookie),
+            rejected_token: get(&self.rejected_token),
             leases_granted: get(&self.leases_granted),
             leases_renewed: get(&self.leases_renewed),
             leases_expired: get(&self.leases_expired),

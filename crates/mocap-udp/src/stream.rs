@@ -8,6 +8,7 @@ use std::net::{SocketAddr, UdpSocket as StdUdpSocket};
 use std::sync::{Arc, Mutex, PoisonError};
 use std::time::Duration;
 
+use mocap_auth::TokenSet;
 use mocap_core::{AvatarId, Frame};
 use mocap_store::{LiveFeed, Store};
 use tokio::net::UdpSocket;
@@ -18,7 +19,7 @@ use tokio::time::{Instant, MissedTickBehavior};
 use crate::config::interface;
 use crate::cookie::CookieJar;
 use crate::format::{
-    AckStatus, Packet, SplitRule, StreamParams, decode, encode_ack, encode_cookie,
+    AckStatus, Packet, SplitRule, StreamParams, decode, encode_ack, encode_cookie, subscribe_token,
 };
 use crate::rate::RateLimiter;
 use crate::socket;
@@ -94,7 +95,9 @@ impl Shared {
 pub struct UdpStream {
     shared: Arc<Shared>,
     control_addr: Option<SocketAddr>,
-    tasks: Vec<JoinHandle<()>>,
+    // Behind a lock so that `join` can take `&self`: the daemon shares the sender with its
+    // metrics while it runs.
+    tasks: Mutex<Vec<JoinHandle<()>>>,
 }
 
 impl std::fmt::Debug for UdpStream {
@@ -109,10 +112,23 @@ impl std::fmt::Debug for UdpStream {
 impl UdpStream {
     /// Validates `config`, opens its sockets and starts its tasks on the current tokio runtime.
     /// Every configured destination's avatar must be in `store`; avatars of run-time requests are
-    /// looked up when they come.
+    /// looked up when they come. Run-time subscribes need no token; see
+    /// [`UdpStream::start_with_tokens`].
     pub fn start(
         store: Arc<Store>,
         config: &UdpConfig,
+        shutdown: &watch::Receiver<bool>,
+    ) -> Result<Self> {
+        Self::start_with_tokens(store, config, None, shutdown)
+    }
+
+    /// [`UdpStream::start`], and with `tokens` every run-time subscribe must also carry a
+    /// control token (docs/udp-stream.md, 3.4); one without gets no reply and is counted in
+    /// [`crate::HandshakeStats::rejected_token`]. Configured destinations are not affected.
+    pub fn start_with_tokens(
+        store: Arc<Store>,
+        config: &UdpConfig,
+        tokens: Option<Arc<TokenSet>>,
         shutdown: &watch::Receiver<bool>,
     ) -> Result<Self> {
         config.validate()?;
@@ -179,6 +195,7 @@ impl UdpStream {
                 max_datagram: config.max_datagram_bytes,
                 lease_max_rate_hz: config.lease_max_rate_hz,
                 replies_per_second: config.handshake_replies_per_second,
+                tokens,
                 shared: Arc::clone(&shared),
                 shutdown: shutdown.clone(),
                 lease_tasks: HashMap::new(),
@@ -193,7 +210,7 @@ impl UdpStream {
         Ok(Self {
             shared,
             control_addr,
-            tasks,
+            tasks: Mutex::new(tasks),
         })
     }
 
@@ -231,8 +248,9 @@ impl UdpStream {
     }
 
     /// Waits until every task has ended (after the shutdown signal).
-    pub async fn join(self) {
-        for task in self.tasks {
+    pub async fn join(&self) {
+        let tasks = std::mem::take(&mut *self.tasks.lock().unwrap_or_else(PoisonError::into_inner));
+        for task in tasks {
             let _ = task.await;
         }
     }
@@ -342,6 +360,7 @@ struct Control {
     max_datagram: usize,
     lease_max_rate_hz: Option<f64>,
     replies_per_second: u32,
+    tokens: Option<Arc<TokenSet>>,
     shared: Arc<Shared>,
     shutdown: watch::Receiver<bool>,
     lease_tasks: HashMap<AvatarId, JoinHandle<()>>,
@@ -445,6 +464,14 @@ impl Control {
                 if !self.jar.verify(peer, &cookie, now) {
                     HandshakeCounters::bump(&counters.rejected_cookie);
                     return;
+                }
+                // Silence, like a bad cookie: no reply tells a guesser anything.
+                if let Some(tokens) = &self.tokens {
+                    let role = subscribe_token(datagram).and_then(|t| tokens.role_of(t));
+                    if !role.is_some_and(mocap_auth::Role::may_control) {
+                        HandshakeCounters::bump(&counters.rejected_token);
+                        return;
+                    }
                 }
                 let (params, status) = self.subscribe(params, peer, now);
                 if budget.take(now) {

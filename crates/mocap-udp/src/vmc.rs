@@ -4,7 +4,7 @@
 use std::f32::consts::FRAC_PI_2;
 use std::fmt::Write as _;
 use std::net::{SocketAddr, UdpSocket as StdUdpSocket};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex, PoisonError};
 
 use glam::{Quat, Vec3};
 use mocap_core::{AvatarId, BoneId, Frame};
@@ -500,7 +500,9 @@ struct Target {
 /// The running VMC sender: one task per configured destination.
 pub struct VmcSender {
     counters: Arc<Vec<(SocketAddr, AvatarId, SendCounters)>>,
-    tasks: Vec<JoinHandle<()>>,
+    // Behind a lock so that `join` can take `&self`: the daemon shares the sender with its
+    // metrics while it runs.
+    tasks: Mutex<Vec<JoinHandle<()>>>,
 }
 
 impl std::fmt::Debug for VmcSender {
@@ -548,7 +550,10 @@ impl VmcSender {
             })
             .collect();
         tracing::info!(destinations = configs.len(), "vmc sender started");
-        Ok(Self { counters, tasks })
+        Ok(Self {
+            counters,
+            tasks: Mutex::new(tasks),
+        })
     }
 
     /// A snapshot of the counters.
@@ -568,8 +573,9 @@ impl VmcSender {
     }
 
     /// Waits until every task has ended (after the shutdown signal).
-    pub async fn join(self) {
-        for task in self.tasks {
+    pub async fn join(&self) {
+        let tasks = std::mem::take(&mut *self.tasks.lock().unwrap_or_else(PoisonError::into_inner));
+        for task in tasks {
             let _ = task.await;
         }
     }
