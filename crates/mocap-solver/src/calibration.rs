@@ -84,18 +84,35 @@ impl CalibrationState {
 
 /// Why a sample is not still, if it is not.
 pub(crate) fn motion_of(sample: &ModuleSample, limits: &StillnessConfig) -> Option<String> {
-    let gyro = Vec3::from(sample.gyro_rad_s).length();
-    let accel = Vec3::from(sample.accel_g).length();
-    if !gyro.is_finite() || gyro > limits.gyro_threshold_rad_s {
-        Some(format!(
-            "angular rate {gyro:.3} rad/s above the stillness limit {} rad/s",
+    motion(sample, limits).map(|m| match m {
+        Motion::Rotating { gyro_rad_s } => format!(
+            "angular rate {gyro_rad_s:.3} rad/s above the stillness limit {} rad/s",
             limits.gyro_threshold_rad_s
-        ))
-    } else if !accel.is_finite() || (accel - 1.0).abs() > limits.accel_tolerance_g {
-        Some(format!(
-            "specific force {accel:.3} g, more than {} g from 1 g",
+        ),
+        Motion::Accelerating { accel_g } => format!(
+            "specific force {accel_g:.3} g, more than {} g from 1 g",
             limits.accel_tolerance_g
-        ))
+        ),
+    })
+}
+
+/// How a module is moving, if it is.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Motion {
+    /// Turning faster than the stillness limit (or its rate is unknown).
+    Rotating { gyro_rad_s: f32 },
+    /// Its specific force is too far from 1 g (or unknown).
+    Accelerating { accel_g: f32 },
+}
+
+/// Whether a sample is still by `limits`, without building a message: checked on every sample.
+pub(crate) fn motion(sample: &ModuleSample, limits: &StillnessConfig) -> Option<Motion> {
+    let gyro_rad_s = Vec3::from(sample.gyro_rad_s).length();
+    let accel_g = Vec3::from(sample.accel_g).length();
+    if !gyro_rad_s.is_finite() || gyro_rad_s > limits.gyro_threshold_rad_s {
+        Some(Motion::Rotating { gyro_rad_s })
+    } else if !accel_g.is_finite() || (accel_g - 1.0).abs() > limits.accel_tolerance_g {
+        Some(Motion::Accelerating { accel_g })
     } else {
         None
     }

@@ -3,7 +3,7 @@
 use glam::{Quat, Vec3};
 use mocap_core::{BodyDimensions, BodyPartState, BoneId, DEPTH_FIRST, ModuleSample};
 
-use crate::calibration::{Stillness, compute, motion_of};
+use crate::calibration::{Stillness, compute, motion, motion_of};
 use crate::{
     Calibration, CalibrationPose, CalibrationState, FootGeometry, Result, SolverConfig, SolverError,
 };
@@ -230,7 +230,7 @@ impl Solver {
             let slot = usize::from(slot);
             self.latest[slot] = q.normalize();
             self.fresh[slot] = true;
-            if motion_of(s, self.stillness.limits()).is_some() {
+            if motion(s, self.stillness.limits()).is_some() {
                 still = false;
             }
             if s.bone == BoneId::HIPS {
