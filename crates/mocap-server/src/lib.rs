@@ -16,6 +16,7 @@
 mod control;
 pub mod convert;
 mod error;
+mod fanout;
 mod guard;
 mod options;
 mod serve;

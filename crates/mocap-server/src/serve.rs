@@ -9,6 +9,7 @@ use tokio_stream::StreamExt as _;
 use tokio_stream::wrappers::TcpListenerStream;
 use tonic::transport::{Certificate, Identity, Server, ServerTlsConfig};
 
+use crate::fanout::MocapRouter;
 use crate::guard::GuardLayer;
 use crate::{Control, MocapService, Result, ServeOptions, ServerError, TlsOptions};
 
@@ -119,11 +120,7 @@ pub async fn serve_with_options(
                 .max_decoding_message_size(decode)
                 .max_encoding_message_size(encode),
         )
-        .add_service(
-            InertialMocapServer::new(service)
-                .max_decoding_message_size(decode)
-                .max_encoding_message_size(encode),
-        )
+        .add_service(MocapRouter::new(service, decode, encode))
         .serve_with_incoming_shutdown(incoming(listener), shutdown)
         .await?;
     Ok(())

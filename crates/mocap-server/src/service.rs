@@ -1,7 +1,7 @@
 use std::pin::Pin;
 use std::sync::Arc;
 
-use futures_util::Stream;
+use futures_util::{Stream, StreamExt as _};
 use mocap_core::{AvatarId, BODY_PARTS, BoneId, Frame, ModuleSample};
 use mocap_proto::v1::{self as pb, inertial_mocap_server::InertialMocap};
 use mocap_store::{AvatarFrames, AvatarSpec, Store};
@@ -9,7 +9,8 @@ use tokio::sync::watch;
 use tonic::{Request, Response, Status};
 
 use crate::convert::{self, FrameSelector};
-use crate::subscribe::{self, Subscription};
+use crate::fanout::Encodings;
+use crate::subscribe::{self, Subscription, UpdateStream};
 use crate::{Control, StreamStats};
 
 /// The `mocap.v1.InertialMocap` service over a store.
@@ -19,6 +20,7 @@ pub struct MocapService {
     control: Option<Arc<dyn Control>>,
     shutdown: watch::Receiver<bool>,
     stream_stats: Arc<StreamStats>,
+    encodings: Arc<Encodings>,
 }
 
 impl MocapService {
@@ -34,7 +36,33 @@ impl MocapService {
             control,
             shutdown,
             stream_stats: Arc::default(),
+            encodings: Arc::default(),
         }
+    }
+
+    /// A live subscription as `request` asks, its frames encoded once for every subscriber
+    /// with the same filters.
+    pub(crate) fn open_subscription(
+        &self,
+        request: &pb::SubscribeFramesRequest,
+    ) -> Result<UpdateStream, Status> {
+        let avatars = if request.avatar_ids.is_empty() {
+            self.store.avatars()
+        } else {
+            request
+                .avatar_ids
+                .iter()
+                .map(|&id| self.avatar(id))
+                .collect::<Result<_, _>>()?
+        };
+        let subscription = Subscription::from_request(request)?;
+        Ok(subscribe::stream(
+            &avatars,
+            subscription,
+            &self.stream_stats,
+            &self.encodings,
+            self.shutdown.clone(),
+        ))
     }
 
     /// Counts the live subscriptions' frames into `stats`.
@@ -209,27 +237,14 @@ impl InertialMocap for MocapService {
 
     type SubscribeFramesStream = FrameUpdates;
 
+    // Served through `fanout::MocapRouter`, which sends the shared encodings as they are; this
+    // is the same stream for callers of the trait itself.
     async fn subscribe_frames(
         &self,
         request: Request<pb::SubscribeFramesRequest>,
     ) -> Result<Response<Self::SubscribeFramesStream>, Status> {
-        let request = request.into_inner();
-        let avatars = if request.avatar_ids.is_empty() {
-            self.store.avatars()
-        } else {
-            request
-                .avatar_ids
-                .iter()
-                .map(|&id| self.avatar(id))
-                .collect::<Result<_, _>>()?
-        };
-        let subscription = Subscription::from_request(&request)?;
-        Ok(Response::new(subscribe::stream(
-            &avatars,
-            subscription,
-            &self.stream_stats,
-            self.shutdown.clone(),
-        )))
+        let updates = self.open_subscription(request.get_ref())?;
+        Ok(Response::new(Box::pin(updates.map(|u| u?.decode()))))
     }
 
     async fn list_avatars(

@@ -17,6 +17,7 @@ use tonic::Status;
 
 use crate::StreamStats;
 use crate::convert;
+use crate::fanout::{EncodedUpdate, Encodings};
 
 /// What one subscriber asked for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -67,7 +68,7 @@ impl Subscription {
     }
 
     /// The frame as this subscriber asked for it.
-    fn message(&self, frame: &Frame) -> pb::Frame {
+    pub(crate) fn message(&self, frame: &Frame) -> pb::Frame {
         let parts = if self.body.iter().any(|&b| b) {
             // Sized up front: a filtered iterator would grow the vector by doubling, five
             // reallocations for every message of every subscriber.
@@ -126,41 +127,42 @@ impl Subscription {
     }
 }
 
-/// The stream of one subscriber over `avatars`, ending when `shutdown` turns `true`.
+/// A subscriber's messages.
+pub(crate) type UpdateStream = Pin<Box<dyn Stream<Item = Result<EncodedUpdate, Status>> + Send>>;
+
+/// The stream of one subscriber over `avatars`, ending when `shutdown` turns `true`. Frames are
+/// encoded once per subscription for all subscribers alike (`encodings`).
 pub(crate) fn stream(
     avatars: &[Arc<AvatarFrames>],
     subscription: Subscription,
     stats: &Arc<StreamStats>,
+    encodings: &Encodings,
     mut shutdown: watch::Receiver<bool>,
-) -> Pin<Box<dyn Stream<Item = Result<pb::FrameUpdate, Status>> + Send>> {
+) -> UpdateStream {
     let mut feeds = StreamMap::new();
     let mut counters = HashMap::new();
     for avatar in avatars {
         let id = avatar.id().0;
         feeds.insert(id, BroadcastStream::new(avatar.subscribe()));
-        counters.insert(id, stats.avatar(id));
+        counters.insert(id, (stats.avatar(id), encodings.avatar(id)));
     }
     let open = stats.open();
     let mut skipped: HashMap<u32, u64> = HashMap::new();
     let updates = tokio_stream::StreamExt::filter_map(feeds, move |(avatar, item)| {
         // Lives as long as the stream: the subscription counts as open until then.
         let _open = &open;
-        let counters = counters.get(&avatar);
+        let (counters, encoded) = counters.get(&avatar)?;
         match item {
             Ok(frame) if frame.frame_id.0 % subscription.decimation == 0 => {
-                if let Some(c) = counters {
-                    c.sent();
-                }
-                Some(Ok(pb::FrameUpdate {
-                    frame: Some(subscription.message(&frame)),
+                counters.sent();
+                Some(Ok(EncodedUpdate {
+                    frame: encoded.get(&frame, &subscription),
                     skipped: skipped.remove(&avatar).unwrap_or(0),
                 }))
             }
             Ok(_) => None,
             Err(BroadcastStreamRecvError::Lagged(n)) => {
-                if let Some(c) = counters {
-                    c.skipped(n);
-                }
+                counters.skipped(n);
                 *skipped.entry(avatar).or_default() += n;
                 None
             }
