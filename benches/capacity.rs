@@ -46,14 +46,9 @@ use tonic::transport::{Channel, Endpoint};
 /// `/proc` reports CPU times in `USER_HZ`, 100 on every Linux architecture mocapd runs on.
 const CLOCK_TICKS_PER_S: f64 = 100.0;
 
-fn arg<T: std::str::FromStr>(name: &str, default: T) -> T {
-    let args: Vec<String> = std::env::args().collect();
-    args.iter()
-        .position(|a| a == name)
-        .and_then(|i| args.get(i + 1))
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(default)
-}
+#[path = "support/args.rs"]
+mod args;
+use args::arg;
 
 fn list_arg(name: &str, default: &[usize]) -> Vec<usize> {
     let text: String = arg(name, String::new());

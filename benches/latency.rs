@@ -36,14 +36,9 @@ use mocapd::AvatarPipeline;
 use serialport::{SerialPort as _, TTYPort};
 use tokio_stream::StreamExt as _;
 
-fn arg(name: &str, default: u64) -> u64 {
-    let args: Vec<String> = std::env::args().collect();
-    args.iter()
-        .position(|a| a == name)
-        .and_then(|i| args.get(i + 1))
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(default)
-}
+#[path = "support/args.rs"]
+mod args;
+use args::arg;
 
 /// When each frame id arrived at one output, shared with the thread or task that receives it.
 #[derive(Clone, Default)]
@@ -83,8 +78,8 @@ fn percentiles(label: &str, mut us: Vec<f64>) {
 }
 
 fn main() {
-    let frames = arg("--frames", 100_000);
-    let rate = arg("--rate", 1000);
+    let frames: u64 = arg("--frames", 100_000);
+    let rate: u64 = arg("--rate", 1000);
     let period = Duration::from_secs_f64(1.0 / rate as f64);
 
     // The hub's frames, encoded beforehand so the writer only writes.
