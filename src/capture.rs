@@ -253,12 +253,11 @@ impl Supervisor {
         let mut next = Config::from_file(&path).map_err(|e| {
             Status::failed_precondition(format!("{e}; the running configuration is kept"))
         })?;
+        // What only a restart applies stays as it runs now.
         let mut changes = pb::ReloadResponse {
-            needs_restart: self.config.restart_keys(&next),
+            needs_restart: next.keep_restart_settings(&self.config),
             ..pb::ReloadResponse::default()
         };
-        // What only a restart applies stays as it runs now.
-        next.keep_restart_settings(&self.config);
         let specs = specs_by_id(&next).map_err(|e| Status::failed_precondition(e.to_string()))?;
         let wanted: BTreeSet<u32> = next.avatars.iter().map(|a| a.id).collect();
         let mut errors = Vec::new();

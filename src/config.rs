@@ -599,41 +599,37 @@ impl Config {
         Ok(())
     }
 
-    /// The keys whose change between `self` and `next` only a restart applies; a reload
-    /// applies avatars and sources.
-    #[must_use]
-    pub fn restart_keys(&self, next: &Self) -> Vec<String> {
-        let mut keys = Vec::new();
-        let mut check = |key: &str, changed: bool| {
-            if changed {
+    /// Takes from `running` every setting that only a restart applies, and returns the keys
+    /// of those that `self` changed (a reload applies avatars and sources only).
+    pub fn keep_restart_settings(&mut self, running: &Self) -> Vec<String> {
+        fn keep<T: PartialEq + Clone>(
+            key: &str,
+            next: &mut T,
+            running: &T,
+            keys: &mut Vec<String>,
+        ) {
+            if next != running {
                 keys.push(key.to_owned());
+                next.clone_from(running);
             }
-        };
-        check("listen", self.listen != next.listen);
-        check("store", self.store != next.store);
-        check("log", self.log != next.log);
-        check("state_dir", self.state_dir != next.state_dir);
-        check("udp", self.udp != next.udp);
-        check("vmc", self.vmc != next.vmc);
-        check("metrics", self.metrics != next.metrics);
-        check("tls", self.tls != next.tls);
-        check("auth", self.auth != next.auth);
-        check("limits", self.limits != next.limits);
+        }
+        let mut keys = Vec::new();
+        keep("listen", &mut self.listen, &running.listen, &mut keys);
+        keep("store", &mut self.store, &running.store, &mut keys);
+        keep("log", &mut self.log, &running.log, &mut keys);
+        keep(
+            "state_dir",
+            &mut self.state_dir,
+            &running.state_dir,
+            &mut keys,
+        );
+        keep("udp", &mut self.udp, &running.udp, &mut keys);
+        keep("vmc", &mut self.vmc, &running.vmc, &mut keys);
+        keep("metrics", &mut self.metrics, &running.metrics, &mut keys);
+        keep("tls", &mut self.tls, &running.tls, &mut keys);
+        keep("auth", &mut self.auth, &running.auth, &mut keys);
+        keep("limits", &mut self.limits, &running.limits, &mut keys);
         keys
-    }
-
-    /// Takes from `running` every setting that only a restart applies.
-    pub fn keep_restart_settings(&mut self, running: &Self) {
-        self.listen = running.listen;
-        self.store = running.store.clone();
-        self.log = running.log.clone();
-        self.state_dir.clone_from(&running.state_dir);
-        self.udp.clone_from(&running.udp);
-        self.vmc.clone_from(&running.vmc);
-        self.metrics.clone_from(&running.metrics);
-        self.tls.clone_from(&running.tls);
-        self.auth.clone_from(&running.auth);
-        self.limits = running.limits.clone();
     }
 
     /// Reads and checks the files `[tls]` and `[auth]` name, and builds the server's options

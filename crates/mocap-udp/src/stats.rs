@@ -148,6 +148,20 @@ impl HandshakeCounters {
     }
 }
 
+/// Snapshots of each destination's counters, in order.
+pub(crate) fn destination_stats(
+    destinations: &[(SocketAddr, AvatarId, SendCounters)],
+) -> Vec<DestinationStats> {
+    destinations
+        .iter()
+        .map(|(address, avatar, c)| DestinationStats {
+            address: *address,
+            avatar: *avatar,
+            sent: c.snapshot(),
+        })
+        .collect()
+}
+
 /// A snapshot of the UDP stream's counters.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct UdpStats {

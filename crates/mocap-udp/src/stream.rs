@@ -23,8 +23,8 @@ use crate::format::{
 };
 use crate::rate::RateLimiter;
 use crate::socket;
-use crate::stats::{HandshakeCounters, SendCounters};
-use crate::{Cidr, DestinationStats, Result, UdpConfig, UdpError, UdpStats};
+use crate::stats::{HandshakeCounters, SendCounters, destination_stats};
+use crate::{Cidr, Result, UdpConfig, UdpError, UdpStats};
 
 /// Resolves when the shutdown signal turns `true` or its sender is dropped.
 pub(crate) async fn stopped(shutdown: &mut watch::Receiver<bool>) {
@@ -231,16 +231,7 @@ impl UdpStream {
             .filter(|l| l.expires > now)
             .count();
         UdpStats {
-            destinations: self
-                .shared
-                .destinations
-                .iter()
-                .map(|(address, avatar, c)| DestinationStats {
-                    address: *address,
-                    avatar: *avatar,
-                    sent: c.snapshot(),
-                })
-                .collect(),
+            destinations: destination_stats(&self.shared.destinations),
             leased: self.shared.leased.snapshot(),
             active_leases,
             handshake: self.shared.handshake.snapshot(),

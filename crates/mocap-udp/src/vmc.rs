@@ -16,9 +16,9 @@ use tokio::task::JoinHandle;
 use crate::config::interface;
 use crate::rate::RateLimiter;
 use crate::socket;
-use crate::stats::SendCounters;
+use crate::stats::{SendCounters, destination_stats};
 use crate::stream::stopped;
-use crate::{DestinationStats, Result, VmcConfig, VmcStats};
+use crate::{Result, VmcConfig, VmcStats};
 
 /// VMC address: the sender's model is loaded and calibrated.
 pub const VMC_OK: &str = "/VMC/Ext/OK";
@@ -560,15 +560,7 @@ impl VmcSender {
     #[must_use]
     pub fn stats(&self) -> VmcStats {
         VmcStats {
-            destinations: self
-                .counters
-                .iter()
-                .map(|(address, avatar, c)| DestinationStats {
-                    address: *address,
-                    avatar: *avatar,
-                    sent: c.snapshot(),
-                })
-                .collect(),
+            destinations: destination_stats(&self.counters),
         }
     }
 
