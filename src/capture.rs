@@ -67,7 +67,6 @@ struct Running {
 struct Capture {
     avatar: AvatarConfig,
     source: Option<SourceConfig>,
-    spec: AvatarSpec,
     running: Option<Running>,
     // An avatar without a source keeps its writer here.
     idle: Option<FrameWriter>,
@@ -82,12 +81,10 @@ impl Capture {
         source: Option<&SourceConfig>,
         writer: FrameWriter,
     ) -> anyhow::Result<Self> {
-        let spec = (*writer.frames().spec()).clone();
         let Some(source) = source else {
             return Ok(Self {
                 avatar: avatar.clone(),
                 source: None,
-                spec,
                 running: None,
                 idle: Some(writer),
             });
@@ -117,7 +114,6 @@ impl Capture {
         Ok(Self {
             avatar: avatar.clone(),
             source: Some(source.clone()),
-            spec,
             running: Some(Running {
                 stop,
                 source: source_thread,
@@ -284,12 +280,9 @@ impl Supervisor {
                     continue;
                 }
                 Some(old) => {
-                    let same_ring = old.spec.rate_hz.to_bits() == spec.rate_hz.to_bits()
-                        && old.spec.capacity_frames == spec.capacity_frames
-                        && old.spec.live_backlog_frames == spec.live_backlog_frames;
                     changes.restarted.push(id);
                     match old.stop() {
-                        Some(writer) if same_ring => {
+                        Some(writer) if same_ring(&writer.frames().spec(), spec) => {
                             writer.set_spec(spec.clone());
                             Ok(writer)
                         }
@@ -333,6 +326,13 @@ impl Supervisor {
             )))
         }
     }
+}
+
+/// Whether a writer of `old` can take `new` in place: the same rate and ring.
+fn same_ring(old: &AvatarSpec, new: &AvatarSpec) -> bool {
+    old.rate_hz.to_bits() == new.rate_hz.to_bits()
+        && old.capacity_frames == new.capacity_frames
+        && old.live_backlog_frames == new.live_backlog_frames
 }
 
 fn specs_by_id(config: &Config) -> anyhow::Result<BTreeMap<u32, AvatarSpec>> {

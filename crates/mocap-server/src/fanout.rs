@@ -6,9 +6,8 @@
 //! `FrameUpdate`, length-delimited) followed by the subscriber's own `skipped` (field 2). The
 //! bytes on the wire are those of an ordinary `FrameUpdate`.
 
-use std::collections::BTreeMap;
 use std::convert::Infallible;
-use std::sync::{Arc, Mutex, PoisonError};
+use std::sync::{Mutex, PoisonError};
 use std::task::{Context, Poll};
 
 use bytes::{BufMut as _, Bytes};
@@ -22,6 +21,7 @@ use tonic::server::NamedService;
 use tonic::{Request, Status};
 
 use crate::MocapService;
+use crate::stream_stats::PerAvatar;
 use crate::subscribe::Subscription;
 
 /// The full path of the routed method.
@@ -75,18 +75,7 @@ impl AvatarEncodings {
 }
 
 /// Every avatar's [`AvatarEncodings`].
-#[derive(Debug, Default)]
-pub(crate) struct Encodings {
-    avatars: Mutex<BTreeMap<u32, Arc<AvatarEncodings>>>,
-}
-
-impl Encodings {
-    /// One avatar's, made on first use (once per subscription).
-    pub(crate) fn avatar(&self, avatar_id: u32) -> Arc<AvatarEncodings> {
-        let mut avatars = self.avatars.lock().unwrap_or_else(PoisonError::into_inner);
-        Arc::clone(avatars.entry(avatar_id).or_default())
-    }
-}
+pub(crate) type Encodings = PerAvatar<AvatarEncodings>;
 
 /// Writes an [`EncodedUpdate`] as a `FrameUpdate`; reads the request with prost.
 #[derive(Debug, Clone, Copy, Default)]

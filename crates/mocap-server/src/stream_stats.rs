@@ -33,11 +33,35 @@ pub struct AvatarStreamStats {
     pub frames_skipped: u64,
 }
 
+/// Something kept per avatar, made on first use: looked up once per subscription, not per frame.
+#[derive(Debug)]
+pub(crate) struct PerAvatar<T>(Mutex<BTreeMap<u32, Arc<T>>>);
+
+impl<T> Default for PerAvatar<T> {
+    fn default() -> Self {
+        Self(Mutex::default())
+    }
+}
+
+impl<T: Default> PerAvatar<T> {
+    /// The avatar's, made now if it has none yet.
+    pub(crate) fn get(&self, avatar_id: u32) -> Arc<T> {
+        let mut avatars = self.0.lock().unwrap_or_else(PoisonError::into_inner);
+        Arc::clone(avatars.entry(avatar_id).or_default())
+    }
+
+    /// Every avatar's, by id.
+    pub(crate) fn all(&self) -> Vec<(u32, Arc<T>)> {
+        let avatars = self.0.lock().unwrap_or_else(PoisonError::into_inner);
+        avatars.iter().map(|(&id, t)| (id, Arc::clone(t))).collect()
+    }
+}
+
 /// The live subscriptions' counters; share one with the server through
 /// [`ServeOptions::stream_stats`](crate::ServeOptions::stream_stats) to read them.
 #[derive(Debug, Default)]
 pub struct StreamStats {
-    avatars: Mutex<BTreeMap<u32, Arc<AvatarStreamCounters>>>,
+    avatars: PerAvatar<AvatarStreamCounters>,
     active: AtomicU64,
 }
 
@@ -48,10 +72,9 @@ impl StreamStats {
         Self::default()
     }
 
-    /// The counters of one avatar, made on first use (once per subscription, not per frame).
+    /// The counters of one avatar.
     pub(crate) fn avatar(&self, avatar_id: u32) -> Arc<AvatarStreamCounters> {
-        let mut avatars = self.avatars.lock().unwrap_or_else(PoisonError::into_inner);
-        Arc::clone(avatars.entry(avatar_id).or_default())
+        self.avatars.get(avatar_id)
     }
 
     /// Live subscriptions open now.
@@ -69,10 +92,10 @@ impl StreamStats {
     /// Every avatar's totals, by id.
     #[must_use]
     pub fn snapshot(&self) -> Vec<AvatarStreamStats> {
-        let avatars = self.avatars.lock().unwrap_or_else(PoisonError::into_inner);
-        avatars
-            .iter()
-            .map(|(&avatar_id, c)| AvatarStreamStats {
+        self.avatars
+            .all()
+            .into_iter()
+            .map(|(avatar_id, c)| AvatarStreamStats {
                 avatar_id,
                 frames_sent: c.frames_sent.load(Ordering::Relaxed),
                 frames_skipped: c.frames_skipped.load(Ordering::Relaxed),

@@ -144,7 +144,7 @@ pub(crate) fn stream(
     for avatar in avatars {
         let id = avatar.id().0;
         feeds.insert(id, BroadcastStream::new(avatar.subscribe()));
-        counters.insert(id, (stats.avatar(id), encodings.avatar(id)));
+        counters.insert(id, (stats.avatar(id), encodings.get(id)));
     }
     let open = stats.open();
     let mut skipped: HashMap<u32, u64> = HashMap::new();
