@@ -22,6 +22,12 @@
 //! "Sustained": every avatar produces ≥ 99 % of the rate and the subscribers skip ≤ 1 % of the
 //! frames. Each stream runs on its own HTTP/2 connection unless `--streams-per-connection` says
 //! otherwise.
+//!
+//! After each configuration with subscribers, as a baseline in the same run (`--baseline false`
+//! skips it): the machine's floor for that fan-out. As many loopback TCP connections as there
+//! were streams, each written one message of the size the streams carried per frame period by
+//! one thread and read in full by tasks on this process's runtime: the kernel's TCP and the
+//! reads alone, with no daemon, HTTP/2, protobuf or simulated suits.
 
 #![allow(missing_docs, reason = "a benchmark binary")]
 #![allow(
@@ -200,6 +206,8 @@ fn memory_mib(pid: &str) -> (f64, f64) {
 struct Received {
     messages: AtomicU64,
     skipped: AtomicU64,
+    // Encoded size of the latest message, bytes.
+    bytes: AtomicU64,
 }
 
 /// Opens `per_avatar` streams on every avatar, `per_connection` streams to a connection, all at
@@ -241,6 +249,11 @@ async fn subscribe(
                     while let Some(Ok(update)) = stream.next().await {
                         counts.messages.fetch_add(1, Ordering::Relaxed);
                         counts.skipped.fetch_add(update.skipped, Ordering::Relaxed);
+                        // Once: every full frame encodes to about the same size.
+                        if counts.bytes.load(Ordering::Relaxed) == 0 {
+                            let len = prost::Message::encoded_len(&update) as u64;
+                            counts.bytes.store(len, Ordering::Relaxed);
+                        }
                     }
                 });
             }
@@ -274,6 +287,86 @@ async fn samples(client: &mut InertialMocapClient<Channel>) -> BTreeMap<u32, (u6
         .unwrap_or_default()
 }
 
+/// The fan-out's floor (see the crate doc): `streams` loopback TCP connections written `bytes`
+/// per `1/rate_hz` s each by one thread and read by tasks on this runtime, measured over
+/// `window`. Returns messages/s written, messages/s read, and this process's CPU (writer and
+/// readers) as % of one core.
+async fn tcp_floor(
+    streams: usize,
+    rate_hz: u32,
+    bytes: usize,
+    window: Duration,
+) -> (f64, f64, f64) {
+    use std::io::Write as _;
+    use tokio::io::AsyncReadExt as _;
+    let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap_or_else(|e| panic!("{e}"));
+    let addr = listener.local_addr().unwrap_or_else(|e| panic!("{e}"));
+    let read = Arc::new(AtomicU64::new(0));
+    let mut writers = Vec::with_capacity(streams);
+    for _ in 0..streams {
+        let mut client = tokio::net::TcpStream::connect(addr)
+            .await
+            .unwrap_or_else(|e| panic!("{e}"));
+        // Connected, so the accept does not wait.
+        let (server, _) = listener.accept().unwrap_or_else(|e| panic!("{e}"));
+        let _ = server.set_nodelay(true);
+        writers.push(server);
+        let read = Arc::clone(&read);
+        tokio::spawn(async move {
+            let mut buf = vec![0u8; 64 * 1024];
+            while let Ok(n) = client.read(&mut buf).await {
+                if n == 0 {
+                    break;
+                }
+                read.fetch_add(n as u64, Ordering::Relaxed);
+            }
+        });
+    }
+    let stop = Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let written = Arc::new(AtomicU64::new(0));
+    let writer = {
+        let (stop, written) = (Arc::clone(&stop), Arc::clone(&written));
+        std::thread::spawn(move || {
+            let message = vec![0x5a_u8; bytes];
+            let period = Duration::from_secs_f64(1.0 / f64::from(rate_hz));
+            let start = Instant::now();
+            let mut tick = 0u32;
+            while !stop.load(Ordering::Relaxed) {
+                if let Some(wait) = (start + period * tick).checked_duration_since(Instant::now()) {
+                    std::thread::sleep(wait);
+                }
+                for w in &mut writers {
+                    if w.write_all(&message).is_ok() {
+                        written.fetch_add(1, Ordering::Relaxed);
+                    }
+                }
+                tick += 1;
+            }
+        })
+    };
+    tokio::time::sleep(Duration::from_secs(1)).await;
+    let own = std::process::id().to_string();
+    let counts = || {
+        (
+            written.load(Ordering::Relaxed),
+            read.load(Ordering::Relaxed),
+            process_ticks(&own),
+            Instant::now(),
+        )
+    };
+    let (w0, r0, c0, t0) = counts();
+    tokio::time::sleep(window).await;
+    let (w1, r1, c1, t1) = counts();
+    stop.store(true, Ordering::Relaxed);
+    let _ = tokio::task::spawn_blocking(move || writer.join()).await;
+    let seconds = (t1 - t0).as_secs_f64();
+    (
+        (w1 - w0) as f64 / seconds,
+        (r1 - r0) as f64 / bytes.max(1) as f64 / seconds,
+        100.0 * (c1 - c0) as f64 / CLOCK_TICKS_PER_S / seconds,
+    )
+}
+
 /// One measured configuration.
 struct Row {
     avatars: usize,
@@ -292,6 +385,8 @@ struct Row {
     hwm_mib: f64,
     client_cpu_pct: f64,
     sustained: bool,
+    // Bytes of one stream message (the largest first message), for the baseline.
+    message_bytes: usize,
 }
 
 async fn measure(
@@ -407,6 +502,11 @@ async fn measure(
             && received.len() == avatars * per_avatar
             && (msgs.is_empty() || min(&msgs) >= 0.99 * f64::from(rate_hz))
             && pct(total) <= 1.0,
+        message_bytes: received
+            .iter()
+            .map(|r| r.bytes.load(Ordering::Relaxed) as usize)
+            .max()
+            .unwrap_or(0),
     };
     drop(received);
     drop(daemon);
@@ -423,6 +523,7 @@ fn main() {
     let warmup = Duration::from_secs_f64(arg("--warmup", 8.0));
     let store_seconds: f64 = arg("--store-seconds", 5.0);
     let per_connection: usize = arg("--streams-per-connection", 1);
+    let baseline: bool = arg("--baseline", true);
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
@@ -475,6 +576,17 @@ fn main() {
                     "NOT sustained"
                 }
             );
+            if baseline && subscribers > 0 && row.message_bytes > 0 {
+                let streams = avatars * subscribers;
+                let (written, read, cpu) =
+                    runtime.block_on(tcp_floor(streams, rate_hz, row.message_bytes, window));
+                println!(
+                    "  baseline, raw TCP fan-out of the same traffic ({streams} connections x {rate_hz} Hz x {} B, no daemon): \
+                     {written:.0} msgs/s written, {read:.0} read (target {}); CPU {cpu:.1} % of a core",
+                    row.message_bytes,
+                    streams * rate_hz as usize,
+                );
+            }
             rows.push(row);
         }
     }

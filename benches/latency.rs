@@ -5,7 +5,15 @@
 //! chunks) arriving at a configured loopback destination, first chunk and whole frame. Decode,
 //! fusion (VQF) and the skeleton solver all run, as in the daemon. Prints p50/p99/p99.9/max.
 //!
-//! `cargo bench --bench latency -- [--frames N] [--rate HZ]` (default 100000 frames at 1000 Hz).
+//! First, as a baseline in the same run, the machine's floor for the UDP path: the same writes
+//! into a pty read by a relay thread that only counts bytes and sends two datagrams per
+//! complete SAMPLE frame to a receiving thread (no decode, fusion, solver or store), so what is
+//! left is the kernel's pty, loopback and thread wake-ups. `--baseline false` skips it.
+//!
+//! `cargo bench --bench latency -- [--frames N] [--rate HZ] [--paths store,grpc,udp]` (default
+//! 100000 frames at 1000 Hz, all three paths at once). `--paths` measures only the outputs named:
+//! each path's receiver is a thread or task competing for the same cores, so `--paths udp` shows
+//! the UDP path as a deployment that streams only UDP sees it.
 
 #![allow(missing_docs, reason = "a benchmark binary")]
 #![allow(
@@ -58,10 +66,6 @@ impl Arrivals {
         at.entry(frame_id).or_insert(now);
         at.len()
     }
-
-    fn len(&self) -> usize {
-        self.lock().len()
-    }
 }
 
 fn percentiles(label: &str, mut us: Vec<f64>) {
@@ -77,10 +81,104 @@ fn percentiles(label: &str, mut us: Vec<f64>) {
     );
 }
 
+/// Writes `encoded` into the pty, one per `period`; returns when each write started.
+fn write_paced(master: &mut TTYPort, encoded: &[Vec<u8>], period: Duration) -> Vec<Instant> {
+    let mut written = Vec::with_capacity(encoded.len());
+    let start = Instant::now();
+    for (k, bytes) in encoded.iter().enumerate() {
+        let due = start + period.mul_f64(k as f64);
+        if let Some(wait) = due.checked_duration_since(Instant::now()) {
+            std::thread::sleep(wait);
+        }
+        written.push(Instant::now());
+        master.write_all(bytes).unwrap_or_else(|e| panic!("{e}"));
+    }
+    written
+}
+
+/// Latencies, µs, of the frames that arrived, by their index in `written`.
+fn latencies(written: &[Instant], arrivals: &Arrivals) -> Vec<f64> {
+    let at = arrivals.lock();
+    written
+        .iter()
+        .enumerate()
+        .filter_map(|(k, w)| {
+            at.get(&(k as u64))
+                .map(|t| t.saturating_duration_since(*w).as_secs_f64() * 1e6)
+        })
+        .collect()
+}
+
+/// The floor of the UDP path (see the crate doc): pty → relay thread → two datagrams → receiving
+/// thread, with the same writes and pacing as the pipeline's run.
+fn relay_floor(encoded: &[Vec<u8>], period: Duration) -> Vec<f64> {
+    let (mut master, slave) = TTYPort::pair().unwrap_or_else(|e| panic!("{e}"));
+    let path = slave.name().unwrap_or_default();
+    drop(slave);
+    // Opened as the serial source opens a hub port: raw, with a read timeout.
+    let mut port = serialport::new(path, 921_600)
+        .timeout(Duration::from_millis(50))
+        .open_native()
+        .unwrap_or_else(|e| panic!("{e}"));
+    let receiver = std::net::UdpSocket::bind("127.0.0.1:0").unwrap_or_else(|e| panic!("{e}"));
+    receiver
+        .set_read_timeout(Some(Duration::from_secs(1)))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let to = receiver.local_addr().unwrap_or_else(|e| panic!("{e}"));
+    let arrivals = Arrivals::default();
+    let receiving = {
+        let arrivals = arrivals.clone();
+        std::thread::spawn(move || {
+            let mut buf = [0u8; 2048];
+            while let Ok(n) = receiver.recv(&mut buf) {
+                if n >= 9 && buf[8] == 1 {
+                    let k = u64::from_le_bytes(buf[..8].try_into().unwrap_or_default());
+                    arrivals.record(k);
+                }
+            }
+        })
+    };
+    let lengths: Vec<usize> = encoded.iter().map(Vec::len).collect();
+    let relay = std::thread::spawn(move || {
+        let sender = std::net::UdpSocket::bind("127.0.0.1:0").unwrap_or_else(|e| panic!("{e}"));
+        let mut buf = [0u8; 8192];
+        let mut datagram = [0u8; 1400];
+        let (mut pending, mut k, mut idle) = (0usize, 0usize, 0u32);
+        // Ends after every frame, or after 20 read timeouts in a row (bytes lost).
+        while k < lengths.len() && idle < 20 {
+            match std::io::Read::read(&mut port, &mut buf) {
+                Ok(n) => {
+                    idle = 0;
+                    pending += n;
+                    while k < lengths.len() && pending >= lengths[k] {
+                        pending -= lengths[k];
+                        datagram[..8].copy_from_slice(&(k as u64).to_le_bytes());
+                        for chunk in 0..2u8 {
+                            datagram[8] = chunk;
+                            let _ = sender.send_to(&datagram, to);
+                        }
+                        k += 1;
+                    }
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::TimedOut => idle += 1,
+                Err(_) => break,
+            }
+        }
+    });
+    std::thread::sleep(Duration::from_millis(200));
+    let written = write_paced(&mut master, encoded, period);
+    let _ = relay.join();
+    let _ = receiving.join();
+    latencies(&written, &arrivals)
+}
+
 fn main() {
     let frames: u64 = arg("--frames", 100_000);
     let rate: u64 = arg("--rate", 1000);
     let period = Duration::from_secs_f64(1.0 / rate as f64);
+    let paths: String = arg("--paths", "store,grpc,udp".to_owned());
+    let measures = |path: &str| paths.split(',').any(|p| p.trim() == path);
+    let baseline: bool = arg("--baseline", true);
 
     // The hub's frames, encoded beforehand so the writer only writes.
     let dims = BodyDimensions::default();
@@ -109,6 +207,8 @@ fn main() {
             out
         })
         .collect();
+
+    let floor = baseline.then(|| relay_floor(&encoded, period));
 
     let store = Arc::new(Store::new());
     let mut spec = AvatarSpec::new(AvatarId(0), rate as f32, 5.0);
@@ -147,7 +247,7 @@ fn main() {
 
     // (a) The store: a live-feed subscriber on its own thread.
     let stored = Arrivals::default();
-    let store_reader = {
+    let store_reader = measures("store").then(|| {
         let stored = stored.clone();
         let mut feed = frames_of_avatar.subscribe();
         std::thread::spawn(move || {
@@ -157,7 +257,7 @@ fn main() {
                 }
             }
         })
-    };
+    });
 
     // (b) gRPC: a server and a subscribing client on a runtime of their own.
     let streamed = Arrivals::default();
@@ -167,7 +267,7 @@ fn main() {
         .build()
         .unwrap_or_else(|e| panic!("{e}"));
     let (listening_tx, listening_rx) = std::sync::mpsc::channel();
-    {
+    if measures("grpc") {
         let store = Arc::clone(&store);
         let streamed = streamed.clone();
         rt.spawn(async move {
@@ -191,8 +291,8 @@ fn main() {
                 }
             }
         });
+        let _ = listening_rx.recv();
     }
-    let _ = listening_rx.recv();
 
     // (c) UDP: a configured destination on loopback, read by a plain blocking thread.
     let (udp_first, udp_whole) = (Arrivals::default(), Arrivals::default());
@@ -201,10 +301,14 @@ fn main() {
         .set_read_timeout(Some(Duration::from_secs(1)))
         .unwrap_or_else(|e| panic!("{e}"));
     let udp_config = UdpConfig {
-        destination: vec![DestinationConfig::unicast(
-            receiver.local_addr().unwrap_or_else(|e| panic!("{e}")),
-            AvatarId(0),
-        )],
+        destination: if measures("udp") {
+            vec![DestinationConfig::unicast(
+                receiver.local_addr().unwrap_or_else(|e| panic!("{e}")),
+                AvatarId(0),
+            )]
+        } else {
+            Vec::new()
+        },
         ..UdpConfig::default()
     };
     let (udp_stop, udp_stopped) = tokio::sync::watch::channel(false);
@@ -234,18 +338,9 @@ fn main() {
 
     // The hub: HELLO, then one SAMPLE per period, each write timed.
     master.write_all(&hello).unwrap_or_else(|e| panic!("{e}"));
-    let mut written = Vec::with_capacity(encoded.len());
-    let start = Instant::now();
-    for (k, bytes) in encoded.iter().enumerate() {
-        let due = start + period.mul_f64(k as f64);
-        if let Some(wait) = due.checked_duration_since(Instant::now()) {
-            std::thread::sleep(wait);
-        }
-        written.push(Instant::now());
-        master.write_all(bytes).unwrap_or_else(|e| panic!("{e}"));
-    }
+    let written = write_paced(&mut master, &encoded, period);
     let deadline = Instant::now() + Duration::from_secs(10);
-    while stored.len() < encoded.len() && Instant::now() < deadline {
+    while stats.snapshot().samples < frames && Instant::now() < deadline {
         std::thread::sleep(Duration::from_millis(50));
     }
     std::thread::sleep(Duration::from_millis(500));
@@ -257,17 +352,6 @@ fn main() {
     let _ = udp_reader.join();
 
     // Frame id k is the k-th sample after the first one the source read.
-    let latencies = |arrivals: &Arrivals| -> Vec<f64> {
-        let at = arrivals.lock();
-        written
-            .iter()
-            .enumerate()
-            .filter_map(|(k, w)| {
-                at.get(&(k as u64))
-                    .map(|t| t.saturating_duration_since(*w).as_secs_f64() * 1e6)
-            })
-            .collect()
-    };
     let s = stats.snapshot();
     println!(
         "{frames} frames of 17 modules (IMU + MAG, {} bytes each) at {rate} Hz; source: {} samples, {} gaps, {} CRC failures",
@@ -276,13 +360,23 @@ fn main() {
         s.gaps,
         s.crc_failures
     );
+    if let Some(floor) = floor {
+        percentiles(
+            "floor (baseline relay, no pipeline): pty write -> second datagram received",
+            floor,
+        );
+    }
+    println!("paths measured together: {paths}");
     for (label, arrivals) in [
         ("pty write -> readable in the store", &stored),
         ("pty write -> gRPC stream message received", &streamed),
         ("pty write -> first UDP datagram received", &udp_first),
         ("pty write -> whole frame received over UDP", &udp_whole),
     ] {
-        percentiles(label, latencies(arrivals));
+        let us = latencies(&written, arrivals);
+        if !us.is_empty() {
+            percentiles(label, us);
+        }
     }
     let sent = udp_stream.stats();
     for d in &sent.destinations {

@@ -246,4 +246,9 @@ fn body_dimensions_from_segments_and_from_a_bvh_skeleton() {
         "{dims:?}"
     );
     assert!((dims.segment_length(mocap_core::BoneId::LEFT_FOOT) - 0.45).abs() < 1e-3);
+    // The feet's sole points come from the skeleton too (ankle 0.05 m over the floor, the toe
+    // chain 0.1 m ahead), and with them the solver's pivots.
+    let sole = dims.foot_sole;
+    assert!((sole.heel_m.z + 0.05).abs() < 1e-4, "{sole:?}");
+    assert!((sole.ball_m.x - 0.085).abs() < 1e-4, "{sole:?}");
 }

@@ -16,6 +16,40 @@ pub struct BodyDimensions {
     pub height_m: f32,
     /// Rest offsets indexed by [`BoneId::index`].
     pub offsets: [Vec3; BoneId::COUNT],
+    /// Where a foot meets the floor; the same for both feet (the points lie in the foot's
+    /// sagittal plane).
+    pub foot_sole: FootSole,
+}
+
+/// The sole of a foot in the foot's frame relative to the ankle (its key point), rest pose, m:
+/// the points a planted foot can pivot about.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FootSole {
+    /// The heel's sole point.
+    pub heel_m: Vec3,
+    /// The sole under the toe joints (ball of the foot).
+    pub ball_m: Vec3,
+}
+
+impl FootSole {
+    /// From proportions of standing height H (Drillis & Contini via Winter): ankle 0.039 H above
+    /// the sole, foot length 0.152 H of which about a quarter lies behind the ankle; the ball of
+    /// the foot 0.55 of the length ahead of the ankle.
+    #[must_use]
+    pub fn from_height(height_m: f32) -> Self {
+        let length = FOOT_LENGTH * height_m;
+        Self::new(ANKLE_HEIGHT * height_m, 0.25 * length, 0.55 * length)
+    }
+
+    /// From the sole's depth below the ankle and the heel's and the ball's distances behind and
+    /// ahead of it, m.
+    #[must_use]
+    pub fn new(below_ankle_m: f32, heel_behind_m: f32, ball_ahead_m: f32) -> Self {
+        Self {
+            heel_m: Vec3::new(-heel_behind_m, 0.0, -below_ankle_m),
+            ball_m: Vec3::new(ball_ahead_m, 0.0, -below_ankle_m),
+        }
+    }
 }
 
 // Segment proportions of standing height after Drillis & Contini (1966), as tabulated in
@@ -23,6 +57,8 @@ pub struct BodyDimensions {
 // hip joint 0.530 H, knee 0.285 H, ankle 0.039 H, shoulder 0.818 H, chin 0.870 H, upper arm
 // 0.186 H, forearm 0.146 H, hand 0.108 H, shoulder width 0.259 H, hip width 0.191 H.
 const HIP_HEIGHT: f32 = 0.530;
+const ANKLE_HEIGHT: f32 = 0.039;
+const FOOT_LENGTH: f32 = 0.152;
 const THIGH: f32 = 0.245;
 const SHANK: f32 = 0.246;
 const HIP_HALF_SPACING: f32 = 0.052;
@@ -155,6 +191,7 @@ impl BodyDimensions {
         Self {
             height_m,
             offsets: o,
+            foot_sole: FootSole::from_height(height_m),
         }
     }
 
@@ -225,7 +262,7 @@ impl BodyDimensions {
     /// Distance from the ankle (the foot's key point) down to the sole, m.
     #[must_use]
     pub fn ankle_height_m(&self) -> f32 {
-        0.039 * self.height_m
+        ANKLE_HEIGHT * self.height_m
     }
 }
 

@@ -22,7 +22,7 @@ mod time;
 mod units;
 
 pub use body::{BODY_PARTS, BodyPart, BoneId, DEFAULT_MODULE_LAYOUT, DEPTH_FIRST};
-pub use dimensions::{BodyDimensions, forward_kinematics};
+pub use dimensions::{BodyDimensions, FootSole, forward_kinematics};
 pub use error::{CoreError, Result};
 pub use frame::{AvatarId, BodyPartState, Frame, FrameId, ModuleSample};
 pub use time::{CaptureTime, Timecode};

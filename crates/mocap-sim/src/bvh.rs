@@ -10,7 +10,7 @@ use std::fmt;
 use std::path::Path;
 
 use glam::{DMat3, DQuat, DVec3};
-use mocap_core::{BodyDimensions, BoneId, DEPTH_FIRST};
+use mocap_core::{BodyDimensions, BoneId, DEPTH_FIRST, FootSole};
 use serde::Deserialize;
 use thiserror::Error;
 
@@ -1007,9 +1007,10 @@ impl BvhMotion {
             clippy::cast_possible_truncation,
             reason = "skeleton sizes are metres, far inside f32"
         )]
-        let dimensions = BodyDimensions {
+        let mut dimensions = BodyDimensions {
             height_m: height_m as f32,
             offsets: offsets.map(|o| o.as_vec3()),
+            foot_sole: FootSole::from_height(height_m as f32),
         };
 
         // Orientation of each mapped part per frame, world frame before the heading turn.
@@ -1106,6 +1107,25 @@ impl BvhMotion {
             let end = chain_end(bvh, j, &rest)?;
             Some(rest_fix[foot.index()].inverse() * (c0 * end - rest_world(j)))
         });
+        // The sole from the clip: the ankles' height over its floor, and the ball of the foot
+        // short of the toe chain's tip (0.85 of its reach ahead of the ankle); the heel from the
+        // proportions.
+        let reach: Vec<f64> = toes_m.iter().flatten().map(|t| t.x).collect();
+        let model = dimensions.foot_sole;
+        #[allow(
+            clippy::cast_possible_truncation,
+            clippy::cast_precision_loss,
+            reason = "foot sizes in metres; at most two feet"
+        )]
+        {
+            let ball_ahead_m = if reach.is_empty() {
+                model.ball_m.x
+            } else {
+                (0.85 * reach.iter().sum::<f64>() / reach.len() as f64) as f32
+            };
+            dimensions.foot_sole =
+                FootSole::new(ankle_height_m as f32, -model.heel_m.x, ball_ahead_m);
+        }
         Ok(Self {
             frame_time_s: bvh.frame_time_s,
             clip_start_s,

@@ -226,3 +226,18 @@ fn a_map_without_the_root_is_refused() {
     let err = BvhMotion::new(&bvh, &map, BvhOptions::default()).unwrap_err();
     assert!(err.to_string().contains("Hips"), "{err}");
 }
+
+#[test]
+fn the_skeletons_feet_give_the_sole_points() {
+    let bvh = Bvh::parse(CLIP).unwrap();
+    let motion = BvhMotion::new(&bvh, &JointMap::cmu(), BvhOptions::default()).unwrap();
+    let sole = motion.dimensions().foot_sole;
+    // The sole at the ankles' height over the clip's floor (0.95 - 0.05 - 0.42 - 0.40 m).
+    assert!((motion.ankle_height_m() - 0.08).abs() < 1e-6);
+    assert!((sole.heel_m.z + 0.08).abs() < 1e-6, "{sole:?}");
+    assert!((sole.ball_m.z + 0.08).abs() < 1e-6, "{sole:?}");
+    // The ball short of the only toe chain's tip (the left ankle's end site, 0.15 m ahead);
+    // the heel behind the ankle.
+    assert!((sole.ball_m.x - 0.85 * 0.15).abs() < 1e-4, "{sole:?}");
+    assert!(sole.heel_m.x < 0.0 && sole.heel_m.y == 0.0 && sole.ball_m.y == 0.0);
+}

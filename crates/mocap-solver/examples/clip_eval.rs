@@ -20,7 +20,7 @@ use mocap_sim::{
     BvhMotion, BvhOptions, ContactCriteria, MotionScore, NoiseLevel, Scorer, SensorNoise,
     VirtualSuit,
 };
-use mocap_solver::{FootGeometry, Solver, SolverConfig};
+use mocap_solver::{Solver, SolverConfig};
 
 struct Args {
     clips: Vec<PathBuf>,
@@ -111,16 +111,6 @@ fn evaluate(path: &PathBuf, seed: u64, noise_level: NoiseLevel) -> Result<Motion
     )]
     let first_clip_frame = (motion.clip_start_s() * rate_hz).round() as u64;
     let total = first_clip_frame + motion.frame_count() as u64;
-    // The foot's sole points from the clip: the ankle's height over the floor, and the ball of
-    // the foot short of the toe chain's tip.
-    #[allow(clippy::cast_possible_truncation, reason = "foot sizes in metres")]
-    let sole_m = motion.ankle_height_m() as f32;
-    let mut foot = FootGeometry::from_dimensions(&dims);
-    foot.heel_m[2] = -sole_m;
-    foot.toe_m[2] = -sole_m;
-    if let Some(toe) = motion.toe_offset_m(BoneId::LEFT_FOOT) {
-        foot.toe_m[0] = 0.85 * toe.as_vec3().x;
-    }
     let suit = VirtualSuit::new(motion, dims.clone(), layout.clone(), &mountings);
     #[allow(
         clippy::cast_possible_truncation,
@@ -131,10 +121,8 @@ fn evaluate(path: &PathBuf, seed: u64, noise_level: NoiseLevel) -> Result<Motion
         dims,
         &layout,
         rate_f32,
-        SolverConfig {
-            foot: Some(foot),
-            ..SolverConfig::default()
-        },
+        // The foot's sole points come with the clip's dimensions.
+        SolverConfig::default(),
     )
     .map_err(|e| e.to_string())?;
     let mut noise = SensorNoise::new(noise_level, layout.len(), rate_f32, seed);

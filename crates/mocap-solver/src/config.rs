@@ -105,18 +105,14 @@ pub struct FootGeometry {
 }
 
 impl FootGeometry {
-    /// Foot points from anthropometric proportions of standing height H (Drillis & Contini via
-    /// Winter): ankle 0.039 H above the sole, foot length 0.152 H of which about a quarter lies
-    /// behind the ankle; the toe point is the ball of the foot, 0.55 of the length ahead of the
-    /// heel.
+    /// The foot points of the avatar's dimensions ([`BodyDimensions::foot_sole`]: from height
+    /// proportions, or from a BVH skeleton's feet).
     #[must_use]
     pub fn from_dimensions(dimensions: &BodyDimensions) -> Self {
-        let h = dimensions.height_m;
-        let sole = dimensions.ankle_height_m();
-        let length = 0.152 * h;
+        let sole = dimensions.foot_sole;
         Self {
-            heel_m: [-0.25 * length, 0.0, -sole],
-            toe_m: [0.55 * length, 0.0, -sole],
+            heel_m: sole.heel_m.to_array(),
+            toe_m: sole.ball_m.to_array(),
         }
     }
 

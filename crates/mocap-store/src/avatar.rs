@@ -1,6 +1,6 @@
 use std::fmt;
-use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, Mutex, PoisonError};
 
 use arc_swap::{ArcSwap, ArcSwapOption};
 use mocap_core::{
@@ -92,7 +92,27 @@ pub struct AvatarFrames {
     first: AtomicU64,
     newest: AtomicU64,
     live: broadcast::Sender<Arc<Frame>>,
+    // Called on the writer's thread for every frame; swapped whole on a change so that the
+    // writer reads the list without a lock.
+    taps: ArcSwap<Vec<(TapId, Arc<dyn FrameTap>)>>,
+    // The next tap's id; held around every change to `taps` (rare) so that none is lost
+    // between a load and a store.
+    tap_changes: Mutex<u64>,
 }
+
+/// A consumer called synchronously on the writer's thread with every frame, right after the
+/// frame is stored and before live subscribers are woken: for outputs whose latency budget has
+/// no room for a thread wake-up (the UDP stream). A tap must not block and must be cheap: it runs
+/// inside the pipeline and delays the next sample by what it takes. Slow or fallible work
+/// belongs on a [`LiveFeed`] instead.
+pub trait FrameTap: Send + Sync {
+    /// Called with each frame written, in order.
+    fn on_frame(&self, frame: &Arc<Frame>);
+}
+
+/// Names one tap added with [`AvatarFrames::add_tap`], for [`AvatarFrames::remove_tap`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct TapId(u64);
 
 impl fmt::Debug for AvatarFrames {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
@@ -124,6 +144,8 @@ impl AvatarFrames {
             first: AtomicU64::new(NONE),
             newest: AtomicU64::new(NONE),
             live,
+            taps: ArcSwap::from_pointee(Vec::new()),
+            tap_changes: Mutex::new(0),
         })
     }
 
@@ -274,6 +296,43 @@ impl AvatarFrames {
     pub fn subscriber_count(&self) -> usize {
         self.live.receiver_count()
     }
+
+    /// Calls `tap` with every frame written from now on, on the writer's thread (see
+    /// [`FrameTap`]).
+    pub fn add_tap(&self, tap: Arc<dyn FrameTap>) -> TapId {
+        let mut next = self
+            .tap_changes
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner);
+        let id = TapId(*next);
+        *next += 1;
+        let mut taps = Vec::clone(&self.taps.load());
+        taps.push((id, tap));
+        self.taps.store(Arc::new(taps));
+        id
+    }
+
+    /// Stops calling the tap `id`; returns whether it was there. A frame being written while
+    /// this runs may still reach it.
+    pub fn remove_tap(&self, id: TapId) -> bool {
+        let _changing = self
+            .tap_changes
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner);
+        let taps = self.taps.load();
+        let kept: Vec<_> = taps.iter().filter(|(t, _)| *t != id).cloned().collect();
+        let found = kept.len() != taps.len();
+        if found {
+            self.taps.store(Arc::new(kept));
+        }
+        found
+    }
+
+    /// Number of taps now.
+    #[must_use]
+    pub fn tap_count(&self) -> usize {
+        self.taps.load().len()
+    }
 }
 
 /// The one writer of an avatar's frames (not `Clone`).
@@ -323,6 +382,11 @@ impl FrameWriter {
             frames.first.store(id, Ordering::Release);
         }
         frames.newest.store(id, Ordering::Release);
+        // Taps before the live feed: waking subscriber threads first would put them in the
+        // way of the latency-critical sends a tap makes.
+        for (_, tap) in frames.taps.load().iter() {
+            tap.on_frame(&frame);
+        }
         // No subscriber is not an error: the frame is in the ring either way.
         let _ = frames.live.send(Arc::clone(&frame));
         Ok(frame)

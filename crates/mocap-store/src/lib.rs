@@ -6,7 +6,8 @@
 //!   [`FrameWriter::push`] stores a frame and publishes it to live subscribers.
 //! - Read side: [`Store::avatar`] gives an [`AvatarFrames`] with [`AvatarFrames::get`] (by id),
 //!   [`AvatarFrames::nearest`] (by time), [`AvatarFrames::latest`], [`AvatarFrames::held_range`]
-//!   and [`AvatarFrames::subscribe`].
+//!   and [`AvatarFrames::subscribe`]; [`AvatarFrames::add_tap`] registers a [`FrameTap`] called on
+//!   the writer's thread with every frame, for outputs that cannot afford a thread wake-up.
 //!
 //! Readers never block the writer: each ring slot is an atomically swapped `Arc<Frame>`, so a read
 //! is a lock-free pointer load and a reader that still holds an old frame only delays its release.
@@ -16,6 +17,6 @@ mod avatar;
 mod error;
 mod store;
 
-pub use avatar::{AvatarFrames, AvatarSpec, FrameWriter, HeldRange, LiveFeed};
+pub use avatar::{AvatarFrames, AvatarSpec, FrameTap, FrameWriter, HeldRange, LiveFeed, TapId};
 pub use error::{Result, StoreError};
 pub use store::Store;

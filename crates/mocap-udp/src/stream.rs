@@ -1,18 +1,19 @@
-//! The UDP stream at run time: one task per configured destination and one per avatar with
-//! leased clients, each reading the store's live feed; and the control task of the handshake.
+//! The UDP stream at run time: a store tap per configured destination and one per avatar with
+//! leased clients, each sending on the avatar's writer thread; and the control task of the
+//! handshake.
 
 use std::collections::HashMap;
 use std::collections::hash_map::Entry;
 use std::io;
 use std::net::{SocketAddr, UdpSocket as StdUdpSocket};
-use std::sync::{Arc, Mutex, PoisonError};
+use std::sync::{Arc, Mutex, PoisonError, Weak};
 use std::time::Duration;
 
 use mocap_auth::TokenSet;
 use mocap_core::{AvatarId, Frame};
-use mocap_store::{LiveFeed, Store};
+use mocap_store::{AvatarFrames, FrameTap, Store, TapId};
 use tokio::net::UdpSocket;
-use tokio::sync::{broadcast::error::RecvError, watch};
+use tokio::sync::watch;
 use tokio::task::JoinHandle;
 use tokio::time::{Instant, MissedTickBehavior};
 
@@ -140,7 +141,7 @@ impl UdpStream {
             let socket = socket::sender(d.address, d.ttl, iface, d.multicast_loop, &key)?;
             let split = SplitRule::new(d.field_mask()?, config.max_datagram_bytes)?;
             let limiter = RateLimiter::new(u64::from(d.decimation), d.max_rate_hz);
-            senders.push((d.address, socket, split, limiter, frames.subscribe()));
+            senders.push((frames, d.address, socket, split, limiter));
         }
         let shared = Arc::new(Shared {
             destinations: config
@@ -152,21 +153,30 @@ impl UdpStream {
             handshake: HandshakeCounters::default(),
             leases: Mutex::new(HashMap::new()),
         });
-        let mut tasks = Vec::new();
-        for (index, (to, socket, split, limiter, feed)) in senders.into_iter().enumerate() {
-            let destination = Destination {
+        let mut taps = Taps::default();
+        for (index, (frames, to, socket, split, limiter)) in senders.into_iter().enumerate() {
+            let buf = Vec::with_capacity(split.chunk_len(0));
+            let tap = DestinationTap {
                 index,
                 to,
                 socket,
                 split,
-                limiter,
+                shared: Arc::clone(&shared),
+                state: Mutex::new(SendState {
+                    limiter,
+                    sequence: 0,
+                    buf,
+                    warned: false,
+                }),
             };
-            tasks.push(tokio::spawn(destination.run(
-                feed,
-                Arc::clone(&shared),
-                shutdown.clone(),
-            )));
+            taps.add(&frames, Arc::new(tap));
         }
+        let mut tasks = Vec::new();
+        let mut stop = shutdown.clone();
+        tasks.push(tokio::spawn(async move {
+            stopped(&mut stop).await;
+            taps.remove_all();
+        }));
         let mut control_addr = None;
         if let Some(listen) = config.listen {
             let std_socket = StdUdpSocket::bind(listen)
@@ -198,7 +208,7 @@ impl UdpStream {
                 tokens,
                 shared: Arc::clone(&shared),
                 shutdown: shutdown.clone(),
-                lease_tasks: HashMap::new(),
+                lease_taps: HashMap::new(),
             };
             tasks.push(tokio::spawn(control.run()));
         }
@@ -247,94 +257,103 @@ impl UdpStream {
     }
 }
 
-struct Destination {
-    index: usize,
-    to: SocketAddr,
-    socket: StdUdpSocket,
-    split: SplitRule,
-    limiter: RateLimiter,
-}
+/// The taps one part of the stream added, removed again when it stops. Weak, so that an avatar
+/// removed by a reload is freed with its ring.
+#[derive(Default)]
+struct Taps(Vec<(Weak<AvatarFrames>, TapId)>);
 
-impl Destination {
-    async fn run(
-        mut self,
-        mut feed: LiveFeed,
-        shared: Arc<Shared>,
-        mut shutdown: watch::Receiver<bool>,
-    ) {
-        let counters = &shared.destinations[self.index].2;
-        let mut buf = Vec::with_capacity(self.split.chunk_len(0));
-        let mut sequence = 0u32;
-        let mut warned = false;
-        loop {
-            let item = tokio::select! {
-                biased;
-                () = stopped(&mut shutdown) => break,
-                item = feed.recv() => item,
-            };
-            match item {
-                Ok(frame) => {
-                    if !self.limiter.admit(&frame) {
-                        continue;
-                    }
-                    let failed = send_frame(
-                        &self.socket,
-                        self.to,
-                        &self.split,
-                        &frame,
-                        &mut sequence,
-                        &mut buf,
-                        counters,
-                    );
-                    // Once per destination: the counters tell how often afterwards.
-                    if let (Some(e), false) = (failed, warned) {
-                        warned = true;
-                        tracing::warn!(to = %self.to, error = %e, "udp send failed; further errors are only counted");
-                    }
-                }
-                Err(RecvError::Lagged(n)) => counters.lagged(n),
-                Err(RecvError::Closed) => break,
+impl Taps {
+    fn add(&mut self, frames: &Arc<AvatarFrames>, tap: Arc<dyn FrameTap>) {
+        self.0.push((Arc::downgrade(frames), frames.add_tap(tap)));
+    }
+
+    fn remove_all(&mut self) {
+        for (frames, id) in self.0.drain(..) {
+            if let Some(frames) = frames.upgrade() {
+                frames.remove_tap(id);
             }
         }
     }
 }
 
-/// Serves the leased clients of one avatar from the control socket.
-async fn lease_feed(
+/// One configured destination. It sends on the avatar's writer thread as each frame is stored
+/// (a [`FrameTap`]): a live-feed task would add a thread wake-up to every datagram's latency.
+/// The socket is non-blocking, so a full buffer drops (counted) rather than delays the pipeline.
+struct DestinationTap {
+    index: usize,
+    to: SocketAddr,
+    socket: StdUdpSocket,
+    split: SplitRule,
+    shared: Arc<Shared>,
+    // Only the writer's thread locks it.
+    state: Mutex<SendState>,
+}
+
+struct SendState {
+    limiter: RateLimiter,
+    sequence: u32,
+    buf: Vec<u8>,
+    warned: bool,
+}
+
+impl FrameTap for DestinationTap {
+    fn on_frame(&self, frame: &Arc<Frame>) {
+        let mut state = self.state.lock().unwrap_or_else(PoisonError::into_inner);
+        let SendState {
+            limiter,
+            sequence,
+            buf,
+            warned,
+        } = &mut *state;
+        if !limiter.admit(frame) {
+            return;
+        }
+        let counters = &self.shared.destinations[self.index].2;
+        let failed = send_frame(
+            &self.socket,
+            self.to,
+            &self.split,
+            frame,
+            sequence,
+            buf,
+            counters,
+        );
+        // Once per destination: the counters tell how often afterwards.
+        if let (Some(e), false) = (failed, *warned) {
+            *warned = true;
+            tracing::warn!(to = %self.to, error = %e, "udp send failed; further errors are only counted");
+        }
+    }
+}
+
+/// The leased clients of one avatar, served from the control socket on the avatar's writer
+/// thread, like [`DestinationTap`].
+struct LeaseTap {
     avatar: AvatarId,
-    mut feed: LiveFeed,
     socket: Arc<StdUdpSocket>,
     shared: Arc<Shared>,
-    mut shutdown: watch::Receiver<bool>,
-) {
-    let mut buf = Vec::new();
-    loop {
-        let item = tokio::select! {
-            biased;
-            () = stopped(&mut shutdown) => break,
-            item = feed.recv() => item,
-        };
-        match item {
-            Ok(frame) => {
-                let now = Instant::now();
-                let mut leases = shared.leases();
-                for (peer, lease) in leases.iter_mut() {
-                    if lease.avatar == avatar && lease.expires > now && lease.limiter.admit(&frame)
-                    {
-                        let _ = send_frame(
-                            &socket,
-                            *peer,
-                            &lease.split,
-                            &frame,
-                            &mut lease.sequence,
-                            &mut buf,
-                            &shared.leased,
-                        );
-                    }
-                }
+    buf: Mutex<Vec<u8>>,
+}
+
+impl FrameTap for LeaseTap {
+    fn on_frame(&self, frame: &Arc<Frame>) {
+        // The writer's thread is outside the runtime: this is the same clock the control task
+        // reads unless a test pauses it.
+        let now = Instant::now();
+        let mut buf = self.buf.lock().unwrap_or_else(PoisonError::into_inner);
+        let mut leases = self.shared.leases();
+        for (peer, lease) in leases.iter_mut() {
+            if lease.avatar == self.avatar && lease.expires > now && lease.limiter.admit(frame) {
+                let _ = send_frame(
+                    &self.socket,
+                    *peer,
+                    &lease.split,
+                    frame,
+                    &mut lease.sequence,
+                    &mut buf,
+                    &self.shared.leased,
+                );
             }
-            Err(RecvError::Lagged(n)) => shared.leased.lagged(n),
-            Err(RecvError::Closed) => break,
         }
     }
 }
@@ -354,7 +373,7 @@ struct Control {
     tokens: Option<Arc<TokenSet>>,
     shared: Arc<Shared>,
     shutdown: watch::Receiver<bool>,
-    lease_tasks: HashMap<AvatarId, JoinHandle<()>>,
+    lease_taps: HashMap<AvatarId, Taps>,
 }
 
 /// Replies allowed in the current one-second window.
@@ -403,8 +422,8 @@ impl Control {
                 _ = sweep.tick() => self.sweep(),
             }
         }
-        for (_, task) in self.lease_tasks.drain() {
-            let _ = task.await;
+        for (_, mut taps) in self.lease_taps.drain() {
+            taps.remove_all();
         }
     }
 
@@ -554,23 +573,24 @@ impl Control {
                 }
             }
         }
-        // A feed task ends when its avatar is removed; one re-added under the same id needs a
-        // new one.
-        let running = self
-            .lease_tasks
-            .get(&params.avatar)
-            .is_some_and(|t| !t.is_finished());
-        if !running {
-            self.lease_tasks.insert(
-                params.avatar,
-                tokio::spawn(lease_feed(
-                    params.avatar,
-                    frames.subscribe(),
-                    Arc::clone(&self.tx),
-                    Arc::clone(&self.shared),
-                    self.shutdown.clone(),
-                )),
-            );
+        // One tap per avatar serves all its leases. An avatar removed and added again under the
+        // same id is a new ring that needs a tap of its own.
+        let tapped = self.lease_taps.get(&params.avatar).is_some_and(|taps| {
+            taps.0.iter().any(|(held, _)| {
+                held.upgrade()
+                    .is_some_and(|held| Arc::ptr_eq(&held, &frames))
+            })
+        });
+        if !tapped {
+            let tap = LeaseTap {
+                avatar: params.avatar,
+                socket: Arc::clone(&self.tx),
+                shared: Arc::clone(&self.shared),
+                buf: Mutex::new(Vec::new()),
+            };
+            let taps = self.lease_taps.entry(params.avatar).or_default();
+            taps.remove_all();
+            taps.add(&frames, Arc::new(tap));
         }
         let granted = u16::try_from(lease.as_secs().max(1)).unwrap_or(u16::MAX);
         tracing::debug!(%peer, avatar = %params.avatar, lease_s = granted, "udp lease granted");

@@ -93,7 +93,8 @@ async fn a_receiver_that_never_reads_never_holds_the_writer() {
     for frame in frames {
         writer.push(frame).unwrap();
     }
-    // 5000 pushes are pointer stores and a broadcast: far below a second even in debug builds.
+    // 5000 pushes are pointer stores, a broadcast and two non-blocking sends each (the sender
+    // runs on the writer's thread): far below two seconds even in debug builds.
     assert!(
         start.elapsed() < Duration::from_secs(2),
         "{:?}",
@@ -125,10 +126,17 @@ async fn shutdown_ends_every_task() {
     };
     let (stop, rx) = shutdown();
     let stream = UdpStream::start(Arc::clone(&store), &config, &rx).unwrap();
+    let frames = store.avatar(AvatarId(0)).unwrap();
+    assert_eq!(
+        frames.tap_count(),
+        1,
+        "the destination sends from the writer"
+    );
     stop.send(true).unwrap();
     tokio::time::timeout(Duration::from_secs(5), stream.join())
         .await
         .expect("tasks end on shutdown");
+    assert_eq!(frames.tap_count(), 0, "nothing sends after shutdown");
 }
 
 #[tokio::test]
