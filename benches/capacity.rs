@@ -27,7 +27,8 @@
 //! skips it): the machine's floor for that fan-out. As many loopback TCP connections as there
 //! were streams, each written one message of the size the streams carried per frame period by
 //! one thread and read in full by tasks on this process's runtime: the kernel's TCP and the
-//! reads alone, with no daemon, HTTP/2, protobuf or simulated suits.
+//! reads alone, with no daemon, HTTP/2, protobuf or simulated suits. It holds both ends of every
+//! connection, so it needs two file descriptors per stream (`ulimit -n`).
 
 #![allow(missing_docs, reason = "a benchmark binary")]
 #![allow(
@@ -206,7 +207,7 @@ fn memory_mib(pid: &str) -> (f64, f64) {
 struct Received {
     messages: AtomicU64,
     skipped: AtomicU64,
-    // Encoded size of the latest message, bytes.
+    // Largest encoded size seen (sampled), bytes.
     bytes: AtomicU64,
 }
 
@@ -249,10 +250,12 @@ async fn subscribe(
                     while let Some(Ok(update)) = stream.next().await {
                         counts.messages.fetch_add(1, Ordering::Relaxed);
                         counts.skipped.fetch_add(update.skipped, Ordering::Relaxed);
-                        // Once: every full frame encodes to about the same size.
-                        if counts.bytes.load(Ordering::Relaxed) == 0 {
+                        // Every 256th message: frames before calibration encode smaller (zero
+                        // fields are left out), so the first one would understate the size.
+                        let n = counts.messages.load(Ordering::Relaxed);
+                        if n % 256 == 1 {
                             let len = prost::Message::encoded_len(&update) as u64;
-                            counts.bytes.store(len, Ordering::Relaxed);
+                            counts.bytes.fetch_max(len, Ordering::Relaxed);
                         }
                     }
                 });
@@ -385,7 +388,7 @@ struct Row {
     hwm_mib: f64,
     client_cpu_pct: f64,
     sustained: bool,
-    // Bytes of one stream message (the largest first message), for the baseline.
+    // Bytes of one stream message (the largest sampled), for the baseline.
     message_bytes: usize,
 }
 
@@ -578,12 +581,15 @@ fn main() {
             );
             if baseline && subscribers > 0 && row.message_bytes > 0 {
                 let streams = avatars * subscribers;
+                // Each message on the wire also has gRPC's 5-byte length prefix and an HTTP/2
+                // DATA frame's 9-byte header.
+                let bytes = row.message_bytes + 14;
                 let (written, read, cpu) =
-                    runtime.block_on(tcp_floor(streams, rate_hz, row.message_bytes, window));
+                    runtime.block_on(tcp_floor(streams, rate_hz, bytes, window));
                 println!(
                     "  baseline, raw TCP fan-out of the same traffic ({streams} connections x {rate_hz} Hz x {} B, no daemon): \
                      {written:.0} msgs/s written, {read:.0} read (target {}); CPU {cpu:.1} % of a core",
-                    row.message_bytes,
+                    bytes,
                     streams * rate_hz as usize,
                 );
             }

@@ -1118,11 +1118,12 @@ impl BvhMotion {
             reason = "foot sizes in metres; at most two feet"
         )]
         {
-            let ball_ahead_m = if reach.is_empty() {
-                model.ball_m.x
-            } else {
-                (0.85 * reach.iter().sum::<f64>() / reach.len() as f64) as f32
-            };
+            // A toe chain that ends behind the ankle or beyond three times the model's reach is
+            // not a foot: the model's ball then.
+            let ball_ahead_m = Some(reach.iter().sum::<f64>() / reach.len().max(1) as f64)
+                .map(|r| (0.85 * r) as f32)
+                .filter(|&b| b > 0.2 * model.ball_m.x && b < 3.0 * model.ball_m.x)
+                .unwrap_or(model.ball_m.x);
             dimensions.foot_sole =
                 FootSole::new(ankle_height_m as f32, -model.heel_m.x, ball_ahead_m);
         }

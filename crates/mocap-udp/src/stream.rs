@@ -1,6 +1,6 @@
-//! The UDP stream at run time: a store tap per configured destination and one per avatar with
-//! leased clients, each sending on the avatar's writer thread; and the control task of the
-//! handshake.
+//! The UDP stream at run time: a store tap per configured destination, sending on the avatar's
+//! writer thread; a task per avatar with leased clients, reading the store's live feed; and the
+//! control task of the handshake.
 
 use std::collections::HashMap;
 use std::collections::hash_map::Entry;
@@ -11,9 +11,9 @@ use std::time::Duration;
 
 use mocap_auth::TokenSet;
 use mocap_core::{AvatarId, Frame};
-use mocap_store::{AvatarFrames, FrameTap, Store, TapId};
+use mocap_store::{AvatarFrames, FrameTap, LiveFeed, Store, TapId};
 use tokio::net::UdpSocket;
-use tokio::sync::watch;
+use tokio::sync::{broadcast::error::RecvError, watch};
 use tokio::task::JoinHandle;
 use tokio::time::{Instant, MissedTickBehavior};
 
@@ -153,6 +153,43 @@ impl UdpStream {
             handshake: HandshakeCounters::default(),
             leases: Mutex::new(HashMap::new()),
         });
+        // Everything that can fail comes before the first tap, so that a refused config leaves
+        // nothing sending.
+        let mut control_addr = None;
+        let mut control = None;
+        if let Some(listen) = config.listen {
+            let std_socket = StdUdpSocket::bind(listen)
+                .map_err(|e| UdpError::io(format!("udp.listen: binding {listen}"), e))?;
+            std_socket
+                .set_nonblocking(true)
+                .map_err(|e| UdpError::io("udp.listen: making the socket non-blocking", e))?;
+            let tx = std_socket
+                .try_clone()
+                .map_err(|e| UdpError::io("udp.listen: sharing the socket", e))?;
+            let rx = UdpSocket::from_std(std_socket)
+                .map_err(|e| UdpError::io("udp.listen: registering the socket", e))?;
+            control_addr = Some(
+                rx.local_addr()
+                    .map_err(|e| UdpError::io("udp.listen: reading the bound address", e))?,
+            );
+            control = Some(Control {
+                rx,
+                tx: Arc::new(tx),
+                store,
+                allow: config.allow.clone(),
+                jar: CookieJar::new(config.cookie_window()?)?,
+                lease: config.lease()?,
+                max_lease: config.max_lease()?,
+                max_leases: config.max_leases,
+                max_datagram: config.max_datagram_bytes,
+                lease_max_rate_hz: config.lease_max_rate_hz,
+                replies_per_second: config.handshake_replies_per_second,
+                tokens,
+                shared: Arc::clone(&shared),
+                shutdown: shutdown.clone(),
+                lease_tasks: HashMap::new(),
+            });
+        }
         let mut taps = Taps::default();
         for (index, (frames, to, socket, split, limiter)) in senders.into_iter().enumerate() {
             let buf = Vec::with_capacity(split.chunk_len(0));
@@ -175,41 +212,9 @@ impl UdpStream {
         let mut stop = shutdown.clone();
         tasks.push(tokio::spawn(async move {
             stopped(&mut stop).await;
-            taps.remove_all();
+            drop(taps);
         }));
-        let mut control_addr = None;
-        if let Some(listen) = config.listen {
-            let std_socket = StdUdpSocket::bind(listen)
-                .map_err(|e| UdpError::io(format!("udp.listen: binding {listen}"), e))?;
-            std_socket
-                .set_nonblocking(true)
-                .map_err(|e| UdpError::io("udp.listen: making the socket non-blocking", e))?;
-            let tx = std_socket
-                .try_clone()
-                .map_err(|e| UdpError::io("udp.listen: sharing the socket", e))?;
-            let rx = UdpSocket::from_std(std_socket)
-                .map_err(|e| UdpError::io("udp.listen: registering the socket", e))?;
-            control_addr = Some(
-                rx.local_addr()
-                    .map_err(|e| UdpError::io("udp.listen: reading the bound address", e))?,
-            );
-            let control = Control {
-                rx,
-                tx: Arc::new(tx),
-                store,
-                allow: config.allow.clone(),
-                jar: CookieJar::new(config.cookie_window()?)?,
-                lease: config.lease()?,
-                max_lease: config.max_lease()?,
-                max_leases: config.max_leases,
-                max_datagram: config.max_datagram_bytes,
-                lease_max_rate_hz: config.lease_max_rate_hz,
-                replies_per_second: config.handshake_replies_per_second,
-                tokens,
-                shared: Arc::clone(&shared),
-                shutdown: shutdown.clone(),
-                lease_taps: HashMap::new(),
-            };
+        if let Some(control) = control {
             tasks.push(tokio::spawn(control.run()));
         }
         tracing::info!(
@@ -257,10 +262,17 @@ impl UdpStream {
     }
 }
 
-/// The taps one part of the stream added, removed again when it stops. Weak, so that an avatar
-/// removed by a reload is freed with its ring.
+/// The taps the stream added, removed again when it stops or when this is dropped (the
+/// runtime that holds it shut down). Weak, so that an avatar removed by a reload is freed with
+/// its ring.
 #[derive(Default)]
 struct Taps(Vec<(Weak<AvatarFrames>, TapId)>);
+
+impl Drop for Taps {
+    fn drop(&mut self) {
+        self.remove_all();
+    }
+}
 
 impl Taps {
     fn add(&mut self, frames: &Arc<AvatarFrames>, tap: Arc<dyn FrameTap>) {
@@ -326,34 +338,42 @@ impl FrameTap for DestinationTap {
     }
 }
 
-/// The leased clients of one avatar, served from the control socket on the avatar's writer
-/// thread, like [`DestinationTap`].
-struct LeaseTap {
+/// Serves the leased clients of one avatar from the control socket.
+async fn lease_feed(
     avatar: AvatarId,
+    mut feed: LiveFeed,
     socket: Arc<StdUdpSocket>,
     shared: Arc<Shared>,
-    buf: Mutex<Vec<u8>>,
-}
-
-impl FrameTap for LeaseTap {
-    fn on_frame(&self, frame: &Arc<Frame>) {
-        // The writer's thread is outside the runtime: this is the same clock the control task
-        // reads unless a test pauses it.
-        let now = Instant::now();
-        let mut buf = self.buf.lock().unwrap_or_else(PoisonError::into_inner);
-        let mut leases = self.shared.leases();
-        for (peer, lease) in leases.iter_mut() {
-            if lease.avatar == self.avatar && lease.expires > now && lease.limiter.admit(frame) {
-                let _ = send_frame(
-                    &self.socket,
-                    *peer,
-                    &lease.split,
-                    frame,
-                    &mut lease.sequence,
-                    &mut buf,
-                    &self.shared.leased,
-                );
+    mut shutdown: watch::Receiver<bool>,
+) {
+    let mut buf = Vec::new();
+    loop {
+        let item = tokio::select! {
+            biased;
+            () = stopped(&mut shutdown) => break,
+            item = feed.recv() => item,
+        };
+        match item {
+            Ok(frame) => {
+                let now = Instant::now();
+                let mut leases = shared.leases();
+                for (peer, lease) in leases.iter_mut() {
+                    if lease.avatar == avatar && lease.expires > now && lease.limiter.admit(&frame)
+                    {
+                        let _ = send_frame(
+                            &socket,
+                            *peer,
+                            &lease.split,
+                            &frame,
+                            &mut lease.sequence,
+                            &mut buf,
+                            &shared.leased,
+                        );
+                    }
+                }
             }
+            Err(RecvError::Lagged(n)) => shared.leased.lagged(n),
+            Err(RecvError::Closed) => break,
         }
     }
 }
@@ -373,7 +393,7 @@ struct Control {
     tokens: Option<Arc<TokenSet>>,
     shared: Arc<Shared>,
     shutdown: watch::Receiver<bool>,
-    lease_taps: HashMap<AvatarId, Taps>,
+    lease_tasks: HashMap<AvatarId, JoinHandle<()>>,
 }
 
 /// Replies allowed in the current one-second window.
@@ -422,8 +442,8 @@ impl Control {
                 _ = sweep.tick() => self.sweep(),
             }
         }
-        for (_, mut taps) in self.lease_taps.drain() {
-            taps.remove_all();
+        for (_, task) in self.lease_tasks.drain() {
+            let _ = task.await;
         }
     }
 
@@ -573,24 +593,23 @@ impl Control {
                 }
             }
         }
-        // One tap per avatar serves all its leases. An avatar removed and added again under the
-        // same id is a new ring that needs a tap of its own.
-        let tapped = self.lease_taps.get(&params.avatar).is_some_and(|taps| {
-            taps.0.iter().any(|(held, _)| {
-                held.upgrade()
-                    .is_some_and(|held| Arc::ptr_eq(&held, &frames))
-            })
-        });
-        if !tapped {
-            let tap = LeaseTap {
-                avatar: params.avatar,
-                socket: Arc::clone(&self.tx),
-                shared: Arc::clone(&self.shared),
-                buf: Mutex::new(Vec::new()),
-            };
-            let taps = self.lease_taps.entry(params.avatar).or_default();
-            taps.remove_all();
-            taps.add(&frames, Arc::new(tap));
+        // A feed task ends when its avatar is removed; one re-added under the same id needs a
+        // new one.
+        let running = self
+            .lease_tasks
+            .get(&params.avatar)
+            .is_some_and(|t| !t.is_finished());
+        if !running {
+            self.lease_tasks.insert(
+                params.avatar,
+                tokio::spawn(lease_feed(
+                    params.avatar,
+                    frames.subscribe(),
+                    Arc::clone(&self.tx),
+                    Arc::clone(&self.shared),
+                    self.shutdown.clone(),
+                )),
+            );
         }
         let granted = u16::try_from(lease.as_secs().max(1)).unwrap_or(u16::MAX);
         tracing::debug!(%peer, avatar = %params.avatar, lease_s = granted, "udp lease granted");

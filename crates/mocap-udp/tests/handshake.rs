@@ -120,11 +120,8 @@ async fn the_round_trip_starts_a_stream_with_frame_ids_and_times() {
     assert_eq!(stats.active_leases, 1);
     assert_eq!(stats.handshake.leases_granted, 1);
     assert_eq!(stats.leased.datagrams_sent, 24);
-    let frames = store.avatar(AvatarId(0)).unwrap();
-    assert_eq!(frames.tap_count(), 1, "one tap serves the avatar's leases");
     stop.send(true).unwrap();
     stream.join().await;
-    assert_eq!(frames.tap_count(), 0, "nothing sends after shutdown");
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -116,6 +116,23 @@ async fn a_receiver_that_never_reads_never_holds_the_writer() {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_refused_start_leaves_nothing_sending() {
+    let (store, _writer) = common::store();
+    let (_rx_socket, addr) = receiver().await;
+    // The control port is taken, so the start fails after the destinations were checked.
+    let taken = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+    let config = UdpConfig {
+        listen: Some(taken.local_addr().unwrap()),
+        destination: vec![DestinationConfig::unicast(addr, AvatarId(0))],
+        ..UdpConfig::default()
+    };
+    let (_stop, rx) = shutdown();
+    let refused = UdpStream::start(Arc::clone(&store), &config, &rx);
+    assert!(matches!(refused, Err(UdpError::Io { .. })), "{refused:?}");
+    assert_eq!(store.avatar(AvatarId(0)).unwrap().tap_count(), 0);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn shutdown_ends_every_task() {
     let (store, _writer) = common::store();
     let (_rx_socket, addr) = receiver().await;
