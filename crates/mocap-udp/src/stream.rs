@@ -32,6 +32,27 @@ pub(crate) async fn stopped(shutdown: &mut watch::Receiver<bool>) {
     let _ = shutdown.wait_for(|&stop| stop).await;
 }
 
+/// The next frame of `feed`, or `None` once the shutdown signal turns `true` or the avatar is
+/// gone. Frames skipped because the reader fell behind are counted in `counters`.
+pub(crate) async fn next_frame(
+    feed: &mut LiveFeed,
+    shutdown: &mut watch::Receiver<bool>,
+    counters: &SendCounters,
+) -> Option<Arc<Frame>> {
+    loop {
+        let item = tokio::select! {
+            biased;
+            () = stopped(shutdown) => return None,
+            item = feed.recv() => item,
+        };
+        match item {
+            Ok(frame) => return Some(frame),
+            Err(RecvError::Lagged(n)) => counters.lagged(n),
+            Err(RecvError::Closed) => return None,
+        }
+    }
+}
+
 /// Sends every chunk of `frame` with one try each: a full socket buffer drops the rest of the
 /// frame (counted), and the sequence still advances so the receiver sees the gap. Returns the
 /// first send error, if any, for the caller to report once.
@@ -347,33 +368,21 @@ async fn lease_feed(
     mut shutdown: watch::Receiver<bool>,
 ) {
     let mut buf = Vec::new();
-    loop {
-        let item = tokio::select! {
-            biased;
-            () = stopped(&mut shutdown) => break,
-            item = feed.recv() => item,
-        };
-        match item {
-            Ok(frame) => {
-                let now = Instant::now();
-                let mut leases = shared.leases();
-                for (peer, lease) in leases.iter_mut() {
-                    if lease.avatar == avatar && lease.expires > now && lease.limiter.admit(&frame)
-                    {
-                        let _ = send_frame(
-                            &socket,
-                            *peer,
-                            &lease.split,
-                            &frame,
-                            &mut lease.sequence,
-                            &mut buf,
-                            &shared.leased,
-                        );
-                    }
-                }
+    while let Some(frame) = next_frame(&mut feed, &mut shutdown, &shared.leased).await {
+        let now = Instant::now();
+        let mut leases = shared.leases();
+        for (peer, lease) in leases.iter_mut() {
+            if lease.avatar == avatar && lease.expires > now && lease.limiter.admit(&frame) {
+                let _ = send_frame(
+                    &socket,
+                    *peer,
+                    &lease.split,
+                    &frame,
+                    &mut lease.sequence,
+                    &mut buf,
+                    &shared.leased,
+                );
             }
-            Err(RecvError::Lagged(n)) => shared.leased.lagged(n),
-            Err(RecvError::Closed) => break,
         }
     }
 }

@@ -10,14 +10,14 @@ use glam::{Quat, Vec3};
 use mocap_core::{AvatarId, BoneId, Frame};
 use mocap_store::{LiveFeed, Store};
 use rosc::{OscBundle, OscMessage, OscPacket, OscTime, OscType};
-use tokio::sync::{broadcast::error::RecvError, watch};
+use tokio::sync::watch;
 use tokio::task::JoinHandle;
 
 use crate::config::interface;
 use crate::rate::RateLimiter;
 use crate::socket;
 use crate::stats::{SendCounters, destination_stats};
-use crate::stream::stopped;
+use crate::stream::next_frame;
 use crate::{Result, VmcConfig, VmcStats};
 
 /// VMC address: the sender's model is loaded and calibrated.
@@ -583,38 +583,27 @@ impl Target {
     ) {
         let counters = &counters[index].2;
         let mut warned = false;
-        loop {
-            let item = tokio::select! {
-                biased;
-                () = stopped(&mut shutdown) => break,
-                item = feed.recv() => item,
-            };
-            match item {
-                Ok(frame) => {
-                    if !self.limiter.admit(&frame) {
-                        continue;
+        while let Some(frame) = next_frame(&mut feed, &mut shutdown, counters).await {
+            if !self.limiter.admit(&frame) {
+                continue;
+            }
+            counters.frame();
+            let bundles = self.encoder.encode(&frame);
+            for (i, bundle) in bundles.iter().enumerate() {
+                match self.socket.send_to(bundle, self.to) {
+                    Ok(n) => counters.sent(n),
+                    Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {
+                        counters.dropped((bundles.len() - i) as u64);
+                        break;
                     }
-                    counters.frame();
-                    let bundles = self.encoder.encode(&frame);
-                    for (i, bundle) in bundles.iter().enumerate() {
-                        match self.socket.send_to(bundle, self.to) {
-                            Ok(n) => counters.sent(n),
-                            Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {
-                                counters.dropped((bundles.len() - i) as u64);
-                                break;
-                            }
-                            Err(e) => {
-                                counters.error();
-                                if !warned {
-                                    warned = true;
-                                    tracing::warn!(to = %self.to, error = %e, "vmc send failed; further errors are only counted");
-                                }
-                            }
+                    Err(e) => {
+                        counters.error();
+                        if !warned {
+                            warned = true;
+                            tracing::warn!(to = %self.to, error = %e, "vmc send failed; further errors are only counted");
                         }
                     }
                 }
-                Err(RecvError::Lagged(n)) => counters.lagged(n),
-                Err(RecvError::Closed) => break,
             }
         }
     }
