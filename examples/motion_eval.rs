@@ -361,7 +361,8 @@ fn main() -> ExitCode {
                 eprintln!(
                     "{name}: {} frames received ({} skipped by the live stream; hub: {} sent, {} \
                      dropped); calibrated: {}; worst sensored part {:?}; the \
-                     clip's own ankle moves {:.1} mm (mean) during its contacts",
+                     clip's own ankle moves {:.1} mm (mean) during its contacts; the solved \
+                     ankle's own travel {:.1} / {:.1} mm (mean / max)",
                     run.received,
                     run.skipped,
                     run.hub.samples_sent,
@@ -371,6 +372,8 @@ fn main() -> ExitCode {
                         .orientation_worst
                         .map(|(b, e)| format!("{} {e:.2}°", b.name())),
                     run.score.truth_slide_mean_mm,
+                    run.score.planted_slide_mean_mm,
+                    run.score.planted_slide_max_mm,
                 );
             }
             Err(e) => {

@@ -60,6 +60,13 @@ pub struct MotionScore {
     pub contacts: usize,
     /// How far the true ankle itself moves during the same contacts, mm (mean over contacts).
     pub truth_slide_mean_mm: f32,
+    /// How far the solved ankle itself moves during the same contacts (its largest horizontal
+    /// displacement from where the contact began, the truth's own motion not subtracted), mm:
+    /// mean over contacts. This is foot skating as an animator sees it; `slide_*` measure the
+    /// departure from the truth, which also counts a truth that slides while the solver plants.
+    pub planted_slide_mean_mm: f32,
+    /// Its largest contact, mm.
+    pub planted_slide_max_mm: f32,
 }
 
 /// One foot's open contact.
@@ -72,6 +79,7 @@ struct Contact {
     truth_start: Vec2,
     slide_mm: f32,
     truth_slide_mm: f32,
+    planted_slide_mm: f32,
 }
 
 /// Scores solved body-part states against the true ones, one frame of the motion at a time, at
@@ -108,6 +116,7 @@ pub struct Scorer {
     contacts: [Contact; 2],
     slides_mm: Vec<f32>,
     truth_slides_mm: Vec<f32>,
+    planted_slides_mm: Vec<f32>,
     slide_max_at: Option<(BoneId, usize, usize)>,
 }
 
@@ -159,6 +168,7 @@ impl Scorer {
             contacts: [Contact::default(); 2],
             slides_mm: Vec::new(),
             truth_slides_mm: Vec::new(),
+            planted_slides_mm: Vec::new(),
             slide_max_at: None,
         }
     }
@@ -221,6 +231,7 @@ impl Scorer {
             let (t0, s0) = *c.start.get_or_insert((ankle_t, s));
             let excess = ((s - s0) - (ankle_t - t0)).length() * 1000.0;
             c.slide_mm = c.slide_mm.max(excess);
+            c.planted_slide_mm = c.planted_slide_mm.max((s - s0).length() * 1000.0);
         }
     }
 
@@ -233,6 +244,7 @@ impl Scorer {
             }
             self.slides_mm.push(c.slide_mm);
             self.truth_slides_mm.push(c.truth_slide_mm);
+            self.planted_slides_mm.push(c.planted_slide_mm);
         }
     }
 
@@ -269,6 +281,8 @@ impl Scorer {
             slide_max_at: self.slide_max_at,
             contacts: self.slides_mm.len(),
             truth_slide_mean_mm: mean(&self.truth_slides_mm),
+            planted_slide_mean_mm: mean(&self.planted_slides_mm),
+            planted_slide_max_mm: self.planted_slides_mm.iter().copied().fold(0.0, f32::max),
         }
     }
 }

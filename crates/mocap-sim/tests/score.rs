@@ -129,17 +129,22 @@ fn a_drifting_root_is_a_percentage_of_the_path() {
     assert!((score.root_end_pct - end).abs() < 1e-3 * end, "{score:?}");
 }
 
+/// Standing still, with the left ankle moved `k` × 0.1 mm forward.
+fn left_ankle_moved(standing: &Parts, k: u16) -> Parts {
+    let mut parts = *standing;
+    let foot = BoneId::LEFT_FOOT.index();
+    let p = Vec3::from(parts[foot].position_m) + Vec3::new(f32::from(k) * 1e-4, 0.0, 0.0);
+    parts[foot].position_m = p.into();
+    parts
+}
+
 #[test]
 fn a_sliding_foot_scores_its_displacement_per_contact() {
     // The truth stands still: both feet in one contact each, for 1 s.
     let standing = walk(1)[0];
     let mut s = scorer();
     for k in 0..120u16 {
-        let mut solved = standing;
-        let foot = BoneId::LEFT_FOOT.index();
-        let p = Vec3::from(solved[foot].position_m) + Vec3::new(f32::from(k) * 1e-4, 0.0, 0.0);
-        solved[foot].position_m = p.into();
-        s.add(&standing, Some(&solved));
+        s.add(&standing, Some(&left_ankle_moved(&standing, k)));
     }
     let score = s.finish();
     assert_eq!(score.contacts, 2, "{score:?}");
@@ -147,6 +152,26 @@ fn a_sliding_foot_scores_its_displacement_per_contact() {
     // where the contact began (its first frame is the second of the motion).
     assert!((score.slide_max_mm - 11.8).abs() < 0.05, "{score:?}");
     assert!((score.slide_mean_mm - 5.9).abs() < 0.05, "{score:?}");
+    // The truth does not move, so the solved ankle's own travel is the same.
+    assert!(
+        (score.planted_slide_max_mm - 11.8).abs() < 0.05,
+        "{score:?}"
+    );
+}
+
+#[test]
+fn a_planted_foot_on_a_sliding_truth_is_told_apart() {
+    // The truth's left ankle slides 0.1 mm a frame while the solved one stays planted: the
+    // departure from the truth is the truth's slide, the solved foot's own travel is nil.
+    let standing = walk(1)[0];
+    let mut s = scorer();
+    for k in 0..120u16 {
+        s.add(&left_ankle_moved(&standing, k), Some(&standing));
+    }
+    let score = s.finish();
+    assert!((score.slide_max_mm - 11.8).abs() < 0.05, "{score:?}");
+    assert!(score.planted_slide_max_mm < 1e-3, "{score:?}");
+    assert!((score.truth_slide_mean_mm - 5.9).abs() < 0.1, "{score:?}");
 }
 
 #[test]

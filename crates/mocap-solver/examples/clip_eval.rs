@@ -183,8 +183,12 @@ fn main() -> ExitCode {
                 println!("{}", s.table_row(&name));
                 eprintln!(
                     "{name}: the clip's own ankle moves {:.1} mm (mean) during the same contacts; \
+                     the solved ankle's own travel {:.1} / {:.1} mm (mean / max); \
                      largest slide (foot, first clip frame, frames): {:?}",
-                    s.truth_slide_mean_mm, s.slide_max_at
+                    s.truth_slide_mean_mm,
+                    s.planted_slide_mean_mm,
+                    s.planted_slide_max_mm,
+                    s.slide_max_at
                 );
             }
             Err(e) => {
