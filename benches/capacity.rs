@@ -248,11 +248,10 @@ async fn subscribe(
                 let _ = opened_tx.send(Arc::clone(&counts));
                 tokio::spawn(async move {
                     while let Some(Ok(update)) = stream.next().await {
-                        counts.messages.fetch_add(1, Ordering::Relaxed);
+                        let n = counts.messages.fetch_add(1, Ordering::Relaxed) + 1;
                         counts.skipped.fetch_add(update.skipped, Ordering::Relaxed);
                         // Every 256th message: frames before calibration encode smaller (zero
                         // fields are left out), so the first one would understate the size.
-                        let n = counts.messages.load(Ordering::Relaxed);
                         if n % 256 == 1 {
                             let len = prost::Message::encoded_len(&update) as u64;
                             counts.bytes.fetch_max(len, Ordering::Relaxed);

@@ -1,7 +1,7 @@
 //! The solver's settings.
 
 use glam::{Quat, Vec3};
-use mocap_core::{BodyDimensions, BoneId};
+use mocap_core::{BodyDimensions, BoneId, FootSole};
 use serde::{Deserialize, Serialize};
 
 /// The pose an avatar holds still while it is calibrated. Either way the avatar stands upright,
@@ -109,7 +109,10 @@ impl FootGeometry {
     /// proportions, or from a BVH skeleton's feet).
     #[must_use]
     pub fn from_dimensions(dimensions: &BodyDimensions) -> Self {
-        let sole = dimensions.foot_sole;
+        Self::from_sole(dimensions.foot_sole)
+    }
+
+    fn from_sole(sole: FootSole) -> Self {
         Self {
             heel_m: sole.heel_m.to_array(),
             toe_m: sole.ball_m.to_array(),
@@ -120,10 +123,11 @@ impl FootGeometry {
     /// distances behind and ahead of it, m.
     #[must_use]
     pub fn new(sole_below_ankle_m: f32, heel_behind_m: f32, ball_ahead_m: f32) -> Self {
-        Self {
-            heel_m: [-heel_behind_m, 0.0, -sole_below_ankle_m],
-            toe_m: [ball_ahead_m, 0.0, -sole_below_ankle_m],
-        }
+        Self::from_sole(FootSole::new(
+            sole_below_ankle_m,
+            heel_behind_m,
+            ball_ahead_m,
+        ))
     }
 
     pub(crate) fn heel(&self) -> Vec3 {

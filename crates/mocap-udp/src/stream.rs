@@ -291,21 +291,17 @@ struct Taps(Vec<(Weak<AvatarFrames>, TapId)>);
 
 impl Drop for Taps {
     fn drop(&mut self) {
-        self.remove_all();
+        for (frames, id) in self.0.drain(..) {
+            if let Some(frames) = frames.upgrade() {
+                frames.remove_tap(id);
+            }
+        }
     }
 }
 
 impl Taps {
     fn add(&mut self, frames: &Arc<AvatarFrames>, tap: Arc<dyn FrameTap>) {
         self.0.push((Arc::downgrade(frames), frames.add_tap(tap)));
-    }
-
-    fn remove_all(&mut self) {
-        for (frames, id) in self.0.drain(..) {
-            if let Some(frames) = frames.upgrade() {
-                frames.remove_tap(id);
-            }
-        }
     }
 }
 
