@@ -58,6 +58,15 @@ pub struct VqfParams {
     pub bias_vertical_forgetting_factor: f32,
     /// Converged bias standard deviation from rest updates, °/s.
     pub bias_sigma_rest_deg_s: f32,
+    /// Estimate each gyroscope axis's scale error alongside the bias from the inclination
+    /// corrections while moving (an addition to the paper; needs `motion_bias_estimation`).
+    pub gyro_scale_estimation: bool,
+    /// Initial standard deviation of the scale-error estimate, % of the rate.
+    pub scale_sigma_init_pct: f32,
+    /// Time for the scale-error uncertainty to grow by 0.1 % without measurements, s.
+    pub scale_forgetting_time_s: f32,
+    /// Largest scale error accepted per axis, % of the rate.
+    pub scale_clip_pct: f32,
     /// How long the sensor must look still before it counts as resting, s.
     pub rest_min_time_s: f32,
     /// Time constant of the rest detector's low-pass filters, s.
@@ -117,6 +126,10 @@ impl Default for VqfParams {
             bias_update_period_s: 0.04,
             bias_vertical_forgetting_factor: 1e-4,
             bias_sigma_rest_deg_s: 0.01,
+            gyro_scale_estimation: true,
+            scale_sigma_init_pct: 1.0,
+            scale_forgetting_time_s: 100.0,
+            scale_clip_pct: 5.0,
             rest_min_time_s: 1.5,
             rest_filter_tau_s: 0.5,
             rest_threshold_gyro_deg_s: 2.0,
@@ -140,6 +153,16 @@ impl Default for VqfParams {
 }
 
 impl VqfParams {
+    /// Initial variance of the scale-error estimate; zero (the scale stays 0) when it is not
+    /// estimated.
+    fn scale_prior_variance(&self) -> f32 {
+        if self.gyro_scale_estimation && self.motion_bias_estimation {
+            (self.scale_sigma_init_pct * 0.01).powi(2)
+        } else {
+            0.0
+        }
+    }
+
     fn validate(&self) -> Result<()> {
         let positive = [
             ("tau_mag_s", self.tau_mag_s),
@@ -152,6 +175,7 @@ impl VqfParams {
                 self.bias_vertical_forgetting_factor,
             ),
             ("bias_sigma_rest_deg_s", self.bias_sigma_rest_deg_s),
+            ("scale_forgetting_time_s", self.scale_forgetting_time_s),
             ("mag_norm_threshold", self.mag_norm_threshold),
             ("mag_dip_threshold_deg", self.mag_dip_threshold_deg),
             ("mag_rejection_factor", self.mag_rejection_factor),
@@ -186,6 +210,8 @@ impl VqfParams {
             ("mag_max_rejection_time_s", self.mag_max_rejection_time_s),
             ("mag_update_period_s", self.mag_update_period_s),
             ("lever_arm_max_m", self.lever_arm_max_m),
+            ("scale_sigma_init_pct", self.scale_sigma_init_pct),
+            ("scale_clip_pct", self.scale_clip_pct),
         ];
         for (name, v) in non_negative {
             if !(v.is_finite() && v >= 0.0) {
@@ -210,6 +236,8 @@ struct Coeffs {
     k_gravity: f32,
     /// Bias random-walk variance added per second, (rad/s)²/s.
     bias_q_per_s: f32,
+    /// Scale-error random-walk variance added per second, 1/s.
+    scale_q_per_s: f32,
     /// Per-sample measurement variances, (rad/s)².
     r_rest: f32,
     r_motion: f32,
@@ -242,6 +270,7 @@ impl Coeffs {
             rest_lp: Lp2Coeffs::new(p.rest_filter_tau_s, dt_s),
             k_gravity: lp1_gain(10.0, dt_s),
             bias_q_per_s: bias_q / dt_s,
+            scale_q_per_s: 1e-6 / p.scale_forgetting_time_s,
             r_rest: r_for(p.bias_sigma_rest_deg_s),
             r_motion,
             r_vertical: r_motion / p.bias_vertical_forgetting_factor,
@@ -284,6 +313,10 @@ struct BiasAccum {
     motion_n: u32,
     rest_z: Vec3A,
     rest_n: u32,
+    /// Sum of `R(q_gyr)·diag(ω)` over the samples (the drift per unit scale error), and their
+    /// count; gathered only with scale estimation.
+    scale_sum: Mat3A,
+    scale_n: u32,
 }
 
 /// Online least-squares estimate of the lever arm `r` (sensor position relative to a point that
@@ -410,6 +443,8 @@ impl Default for BiasAccum {
             motion_n: 0,
             rest_z: Vec3A::ZERO,
             rest_n: 0,
+            scale_sum: Mat3A::ZERO,
+            scale_n: 0,
         }
     }
 }
@@ -528,9 +563,17 @@ pub struct Vqf {
     delta: f32,
     acc_lp: Lp2Vec,
     bias: Vec3A,
+    /// Scale error per gyroscope axis (fraction of the rate): the gyroscope reads
+    /// `(1 + s)·ω + b`.
+    scale: Vec3A,
+    /// Covariance of `[b; s]` in blocks: `P_bb`, `P_bs`, `P_ss`.
     bias_p: Mat3A,
-    /// Low-passed `R(q_gyr)` and `R(q_gyr)·b`, delayed like the accelerometer.
+    bias_scale_p: Mat3A,
+    scale_p: Mat3A,
+    /// Low-passed `R(q_gyr)`, `R(q_gyr)·diag(ω)` and the applied correction `R·(b + s∘ω)`,
+    /// delayed like the accelerometer.
     motion_r_lp: Lp2Mat,
+    motion_m_lp: Lp2Mat,
     motion_r_bias_lp: Lp2Vec,
     /// Coefficients of those low-passes, run once per bias update period, and that period.
     motion_lp: Lp2Coeffs,
@@ -574,6 +617,7 @@ impl Vqf {
         let c = Coeffs::new(&params, 0.01);
         let mc = MagCoeffs::new(&params, 0.02);
         let p0 = (params.bias_sigma_init_deg_s * DEG).powi(2);
+        let s0 = params.scale_prior_variance();
         Self {
             params,
             c,
@@ -583,8 +627,12 @@ impl Vqf {
             delta: 0.0,
             acc_lp: Lp2Vec::new(Vec3A::ZERO),
             bias: Vec3A::ZERO,
+            scale: Vec3A::ZERO,
             bias_p: Mat3A::from_diagonal(Vec3::splat(p0)),
+            bias_scale_p: Mat3A::ZERO,
+            scale_p: Mat3A::from_diagonal(Vec3::splat(s0)),
             motion_r_lp: Lp2Mat::new(Mat3A::IDENTITY),
+            motion_m_lp: Lp2Mat::new(Mat3A::ZERO),
             motion_r_bias_lp: Lp2Vec::new(Vec3A::ZERO),
             motion_lp: Lp2Coeffs::new(0.0, 0.0),
             motion_lp_dt_s: 0.0,
@@ -634,6 +682,18 @@ impl Vqf {
         d.max_element().max(0.0).sqrt()
     }
 
+    /// Estimated scale error of each gyroscope axis, as a fraction of the rate (the gyroscope
+    /// reads `(1 + s)·ω + b`); zero unless `gyro_scale_estimation` is on.
+    #[must_use]
+    pub fn gyro_scale_error(&self) -> Vec3 {
+        self.scale.into()
+    }
+
+    /// Whether the scale error is estimated (it then has a non-zero prior).
+    fn scale_estimated(&self) -> bool {
+        self.params.gyro_scale_estimation && self.params.motion_bias_estimation
+    }
+
     /// Heading offset between the 6D and the 9D earth frame, rad.
     #[must_use]
     pub fn heading_offset_rad(&self) -> f32 {
@@ -642,13 +702,18 @@ impl Vqf {
 
     fn initialise(&mut self, accel: Vec3A, gyro: Vec3A) {
         let p0 = (self.params.bias_sigma_init_deg_s * DEG).powi(2);
+        let s0 = self.params.scale_prior_variance();
         self.q_gyr = Quat::IDENTITY;
         self.q_acc = rotation_to_up(Vec3::from(accel.normalize()));
         self.delta = 0.0;
         self.acc_lp = Lp2Vec::new(accel);
         self.bias = Vec3A::ZERO;
+        self.scale = Vec3A::ZERO;
         self.bias_p = Mat3A::from_diagonal(Vec3::splat(p0));
+        self.bias_scale_p = Mat3A::ZERO;
+        self.scale_p = Mat3A::from_diagonal(Vec3::splat(s0));
         self.motion_r_lp = Lp2Mat::new(Mat3A::IDENTITY);
+        self.motion_m_lp = Lp2Mat::new(Mat3A::ZERO);
         self.motion_r_bias_lp = Lp2Vec::new(Vec3A::ZERO);
         self.rest_gyro_lp = Lp2Vec::new(gyro);
         self.rest_acc_lp = Lp2Vec::new(accel);
@@ -669,25 +734,36 @@ impl Vqf {
         self.initialised = true;
     }
 
-    /// Kalman measurement update of the bias: `z = H·b + noise(r)`.
+    /// Kalman measurement update of bias and scale error: `z = H_b·b + H_s·s + noise(r)`. With
+    /// the scale not estimated its covariance blocks are zero and this is the bias-only update.
     #[inline]
-    // Kalman-filter notation (P, H, z, r, K).
-    #[allow(clippy::many_single_char_names)]
-    fn bias_update(&mut self, h: Mat3A, z: Vec3A, r: Vec3) {
+    // Kalman-filter notation (P, H, z, r, K) and its covariance blocks P_bb, P_bs, P_ss.
+    #[allow(clippy::many_single_char_names, clippy::similar_names)]
+    fn bias_update(&mut self, h_b: Mat3A, h_s: Mat3A, z: Vec3A, r: Vec3) {
         let clip = self.params.bias_clip_deg_s * DEG;
-        let p = self.bias_p;
-        let pht = p * h.transpose();
-        let s = h * pht + Mat3A::from_diagonal(r);
+        let clip_s = self.params.scale_clip_pct * 0.01;
+        let (p_bb, p_bs, p_ss) = (self.bias_p, self.bias_scale_p, self.scale_p);
+        // P·Hᵀ in blocks: the bias rows a, the scale rows c.
+        let a = p_bb * h_b.transpose() + p_bs * h_s.transpose();
+        let c = p_bs.transpose() * h_b.transpose() + p_ss * h_s.transpose();
+        let s = h_b * a + h_s * c + Mat3A::from_diagonal(r);
         let det = s.determinant();
         if !(det.is_finite() && det > 0.0) {
             return;
         }
-        let k = pht * s.inverse();
-        let innovation = (z - h * self.bias).clamp(Vec3A::splat(-clip), Vec3A::splat(clip));
-        self.bias = (self.bias + k * innovation).clamp(Vec3A::splat(-clip), Vec3A::splat(clip));
-        let p_new = p - k * pht.transpose();
+        let s_inv = s.inverse();
+        let (k_b, k_s) = (a * s_inv, c * s_inv);
+        let innovation =
+            (z - h_b * self.bias - h_s * self.scale).clamp(Vec3A::splat(-clip), Vec3A::splat(clip));
+        self.bias = (self.bias + k_b * innovation).clamp(Vec3A::splat(-clip), Vec3A::splat(clip));
+        self.scale =
+            (self.scale + k_s * innovation).clamp(Vec3A::splat(-clip_s), Vec3A::splat(clip_s));
+        let p_bb = p_bb - k_b * a.transpose();
+        let p_ss = p_ss - k_s * c.transpose();
         // Keep P symmetric against f32 round-off.
-        self.bias_p = (p_new + p_new.transpose()) * 0.5;
+        self.bias_p = (p_bb + p_bb.transpose()) * 0.5;
+        self.bias_scale_p = p_bs - k_b * c.transpose();
+        self.scale_p = (p_ss + p_ss.transpose()) * 0.5;
     }
 
     fn update_rest_detection(&mut self, gyro: Vec3A, accel: Vec3A) {
@@ -780,6 +856,13 @@ impl Vqf {
         self.bias_p.x_axis.x += q;
         self.bias_p.y_axis.y += q;
         self.bias_p.z_axis.z += q;
+        let estimate_scale = self.scale_estimated();
+        if estimate_scale {
+            let q_s = self.c.scale_q_per_s * a.time_s;
+            self.scale_p.x_axis.x += q_s;
+            self.scale_p.y_axis.y += q_s;
+            self.scale_p.z_axis.z += q_s;
+        }
         let c = self.c;
         // n averaged samples weigh like n single ones.
         #[allow(clippy::cast_precision_loss)] // sample counts per period are small
@@ -793,7 +876,18 @@ impl Vqf {
             let lp = self.motion_lp;
             let r_gyr = Mat3A::from_quat(self.q_gyr);
             let r_lp = self.motion_r_lp.update(&lp, r_gyr);
-            let r_bias_lp = self.motion_r_bias_lp.update(&lp, r_gyr * self.bias);
+            // The correction applied over the period: R·b̂ + mean(R·diag(ω))·ŝ.
+            let (m_lp, applied) = if estimate_scale && a.scale_n > 0 {
+                #[allow(clippy::cast_precision_loss)] // sample counts per period are small
+                let m = a.scale_sum * (1.0 / a.scale_n as f32);
+                (
+                    self.motion_m_lp.update(&lp, m),
+                    r_gyr * self.bias + m * self.scale,
+                )
+            } else {
+                (Mat3A::ZERO, r_gyr * self.bias)
+            };
+            let r_bias_lp = self.motion_r_bias_lp.update(&lp, applied);
             if a.motion_n > 0 {
                 // The correction undoes the (low-passed) drift R·(b − b̂); adding back the
                 // low-passed R·b̂ leaves a measurement of LP(R)·b in E₆. Its vertical component
@@ -804,14 +898,21 @@ impl Vqf {
                 z.z = 0.0;
                 let inv_n = 1.0 / a.motion_n as f32;
                 let r = Vec3::new(c.r_motion, c.r_motion, c.r_vertical) * inv_n;
-                self.bias_update(r_acc * r_lp, z, r);
+                // The vertical pseudo-measurement is a prior on the bias alone.
+                let mut h_s = r_acc * m_lp;
+                h_s.x_axis.z = 0.0;
+                h_s.y_axis.z = 0.0;
+                h_s.z_axis.z = 0.0;
+                self.bias_update(r_acc * r_lp, h_s, z, r);
             }
         }
         #[allow(clippy::cast_precision_loss)] // sample counts per period are small
         if a.rest_n > 0 {
             let inv_n = 1.0 / a.rest_n as f32;
+            // At rest the rate is ~0: the scale error leaves no trace.
             self.bias_update(
                 Mat3A::IDENTITY,
+                Mat3A::ZERO,
                 a.rest_z * inv_n,
                 Vec3::splat(c.r_rest * inv_n),
             );
@@ -944,7 +1045,14 @@ impl OrientationFilter for Vqf {
         }
 
         // Strapdown integration of the bias-corrected rate (right-multiplied: body rates).
-        let omega = gyro - self.bias;
+        let omega = gyro - self.bias - self.scale * gyro;
+        if self.scale_estimated() {
+            let r = Mat3A::from_quat(self.q_gyr);
+            let a = &mut self.accum;
+            a.scale_sum +=
+                Mat3A::from_cols(r.x_axis * omega.x, r.y_axis * omega.y, r.z_axis * omega.z);
+            a.scale_n += 1;
+        }
         self.q_gyr = renormalize(self.q_gyr * exp_rotation(omega * dt_s));
         if self.params.output_lead_s > 0.0 {
             // The lead angle is tiny: first order, normalised, is exact to ~θ³.

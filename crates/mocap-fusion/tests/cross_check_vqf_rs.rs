@@ -30,9 +30,11 @@ fn agrees_with_vqf_rs() {
         gyro_bias_rad_s: deg_s(0.3, -0.2, 0.1),
         ..Scenario::default()
     });
-    // vqf-rs defaults (its paper values), our prediction off.
+    // vqf-rs defaults (its paper values); our prediction and scale estimation (not in the paper)
+    // off.
     let params = VqfParams {
         output_lead_s: 0.0,
+        gyro_scale_estimation: false,
         tau_mag_s: 9.0,
         bias_sigma_rest_deg_s: 0.03,
         ..VqfParams::default()

@@ -62,6 +62,8 @@ pub(crate) struct Scenario<'a> {
     pub(crate) lin_acc_earth: &'a dyn Fn(f64) -> DVec3,
     pub(crate) mag_disturbance_earth: &'a dyn Fn(f64) -> DVec3,
     pub(crate) gyro_bias_rad_s: DVec3,
+    /// Scale error per axis: the gyroscope reads `(1 + s)·ω + b`.
+    pub(crate) gyro_scale_error: DVec3,
     pub(crate) gyro_noise_rad_s: f64,
     pub(crate) accel_noise: f64,
     pub(crate) mag_noise_ut: f64,
@@ -77,6 +79,7 @@ impl Default for Scenario<'_> {
             lin_acc_earth: &|_| DVec3::ZERO,
             mag_disturbance_earth: &|_| DVec3::ZERO,
             gyro_bias_rad_s: DVec3::ZERO,
+            gyro_scale_error: DVec3::ZERO,
             gyro_noise_rad_s: 0.003,
             accel_noise: 0.03,
             mag_noise_ut: 0.3,
@@ -102,7 +105,9 @@ pub(crate) fn generate(s: &Scenario<'_>) -> Vec<Synth> {
             }
         }
         let inv = q.inverse();
-        let gyro = (s.rate_rad_s)(t) + s.gyro_bias_rad_s + noise.vec(s.gyro_noise_rad_s);
+        let gyro = (s.rate_rad_s)(t) * (DVec3::ONE + s.gyro_scale_error)
+            + s.gyro_bias_rad_s
+            + noise.vec(s.gyro_noise_rad_s);
         let accel = inv * (DVec3::Z * G + (s.lin_acc_earth)(t)) + noise.vec(s.accel_noise);
         let mag = inv * (MAG_EARTH + (s.mag_disturbance_earth)(t)) + noise.vec(s.mag_noise_ut);
         out.push(Synth {

@@ -1,0 +1,101 @@
+//! A gyroscope scale error is learned from the inclination corrections while the sensor tumbles,
+//! and with it the 6D heading stops drifting.
+
+// Synthetic-data tests convert small counts and sample times and compare exact values.
+#![allow(
+    clippy::float_cmp,
+    clippy::cast_possible_truncation,
+    clippy::cast_sign_loss,
+    clippy::cast_lossless,
+    clippy::many_single_char_names
+)]
+
+mod common;
+
+use common::{Scenario, Synth, deg_s, generate, heading_error_deg, run};
+use glam::DVec3;
+use mocap_fusion::{OrientationFilter, Vqf, VqfParams};
+
+const SCALE_ERROR: DVec3 = DVec3::new(0.008, -0.005, 0.006);
+
+/// Five minutes of tumbling with a net rotation about every axis, after 10 s of rest.
+fn tumbling(scale_error: DVec3) -> Vec<Synth> {
+    let rate = |t: f64| {
+        if t < 10.0 {
+            DVec3::ZERO
+        } else {
+            deg_s(
+                60.0 + 40.0 * (0.7 * t).sin(),
+                -50.0 + 30.0 * (0.5 * t).cos(),
+                80.0 + 50.0 * (0.3 * t).sin(),
+            )
+        }
+    };
+    generate(&Scenario {
+        duration_s: 310.0,
+        rate_rad_s: &rate,
+        gyro_bias_rad_s: deg_s(0.3, -0.2, 0.4),
+        gyro_scale_error: scale_error,
+        ..Scenario::default()
+    })
+}
+
+/// Largest 6D heading change over the last two minutes, degrees.
+fn heading_drift_deg(f: &mut Vqf, samples: &[Synth]) -> f64 {
+    let (mut start, mut worst) = (None, 0.0f64);
+    run(f, samples, false, |i, f| {
+        if samples[i].t_s >= 190.0 {
+            let h = heading_error_deg(f.quat_6d(), samples[i].truth);
+            let h0 = *start.get_or_insert(h);
+            worst = worst.max((h - h0).abs());
+        }
+    });
+    worst
+}
+
+#[test]
+fn the_scale_error_of_each_axis_converges() {
+    let samples = tumbling(SCALE_ERROR);
+    let mut f = Vqf::default();
+    run(&mut f, &samples, false, |_, _| {});
+    let err = f.gyro_scale_error().as_dvec3() - SCALE_ERROR;
+    assert!(
+        err.abs().max_element() < 0.0015,
+        "estimated {} against {SCALE_ERROR}",
+        f.gyro_scale_error()
+    );
+}
+
+#[test]
+fn a_learned_scale_error_stops_the_6d_heading_drift() {
+    let samples = tumbling(SCALE_ERROR);
+    let with = heading_drift_deg(&mut Vqf::default(), &samples);
+    let mut plain = Vqf::new(VqfParams {
+        gyro_scale_estimation: false,
+        ..VqfParams::default()
+    })
+    .unwrap();
+    let without = heading_drift_deg(&mut plain, &samples);
+    assert_eq!(plain.gyro_scale_error(), glam::Vec3::ZERO);
+    assert!(
+        with < 1.0 && with < 0.2 * without,
+        "6D heading drift over 2 min: {with:.2}° with scale estimation, {without:.2}° without"
+    );
+}
+
+#[test]
+fn an_exact_gyroscope_keeps_a_zero_scale_estimate() {
+    let samples = tumbling(DVec3::ZERO);
+    let mut f = Vqf::default();
+    let mut worst = 0.0f32;
+    run(&mut f, &samples, false, |i, f| {
+        if samples[i].t_s >= 60.0 {
+            worst = worst.max(f.gyro_scale_error().abs().max_element());
+        }
+    });
+    assert!(
+        worst < 0.001,
+        "scale estimate reached {worst} with no scale error, ended at {}",
+        f.gyro_scale_error()
+    );
+}
