@@ -59,7 +59,8 @@ pub struct VqfParams {
     /// Converged bias standard deviation from rest updates, °/s.
     pub bias_sigma_rest_deg_s: f32,
     /// Estimate each gyroscope axis's scale error alongside the bias from the inclination
-    /// corrections while moving (an addition to the paper; needs `motion_bias_estimation`).
+    /// corrections while moving, once a bias has been measured at rest (an addition to the
+    /// paper; needs `motion_bias_estimation`).
     pub gyro_scale_estimation: bool,
     /// Initial standard deviation of the scale-error estimate, % of the rate.
     pub scale_sigma_init_pct: f32,
@@ -176,6 +177,8 @@ impl VqfParams {
             ),
             ("bias_sigma_rest_deg_s", self.bias_sigma_rest_deg_s),
             ("scale_forgetting_time_s", self.scale_forgetting_time_s),
+            ("scale_sigma_init_pct", self.scale_sigma_init_pct),
+            ("scale_clip_pct", self.scale_clip_pct),
             ("mag_norm_threshold", self.mag_norm_threshold),
             ("mag_dip_threshold_deg", self.mag_dip_threshold_deg),
             ("mag_rejection_factor", self.mag_rejection_factor),
@@ -210,8 +213,6 @@ impl VqfParams {
             ("mag_max_rejection_time_s", self.mag_max_rejection_time_s),
             ("mag_update_period_s", self.mag_update_period_s),
             ("lever_arm_max_m", self.lever_arm_max_m),
-            ("scale_sigma_init_pct", self.scale_sigma_init_pct),
-            ("scale_clip_pct", self.scale_clip_pct),
         ];
         for (name, v) in non_negative {
             if !(v.is_finite() && v >= 0.0) {
@@ -566,6 +567,11 @@ pub struct Vqf {
     /// Scale error per gyroscope axis (fraction of the rate): the gyroscope reads
     /// `(1 + s)·ω + b`.
     scale: Vec3A,
+    /// `1 / (1 + s)` per axis, the factor that turns `g − b` into the rate.
+    rate_factor: Vec3A,
+    /// Whether motion updates may move the scale error: only once a bias has been measured at
+    /// rest (or rest detection is off), since at near-constant rates bias and scale look alike.
+    scale_observable: bool,
     /// Covariance of `[b; s]` in blocks: `P_bb`, `P_bs`, `P_ss`.
     bias_p: Mat3A,
     bias_scale_p: Mat3A,
@@ -618,6 +624,7 @@ impl Vqf {
         let mc = MagCoeffs::new(&params, 0.02);
         let p0 = (params.bias_sigma_init_deg_s * DEG).powi(2);
         let s0 = params.scale_prior_variance();
+        let scale_observable = !params.rest_bias_estimation;
         Self {
             params,
             c,
@@ -628,6 +635,8 @@ impl Vqf {
             acc_lp: Lp2Vec::new(Vec3A::ZERO),
             bias: Vec3A::ZERO,
             scale: Vec3A::ZERO,
+            rate_factor: Vec3A::ONE,
+            scale_observable,
             bias_p: Mat3A::from_diagonal(Vec3::splat(p0)),
             bias_scale_p: Mat3A::ZERO,
             scale_p: Mat3A::from_diagonal(Vec3::splat(s0)),
@@ -709,6 +718,8 @@ impl Vqf {
         self.acc_lp = Lp2Vec::new(accel);
         self.bias = Vec3A::ZERO;
         self.scale = Vec3A::ZERO;
+        self.rate_factor = Vec3A::ONE;
+        self.scale_observable = !self.params.rest_bias_estimation;
         self.bias_p = Mat3A::from_diagonal(Vec3::splat(p0));
         self.bias_scale_p = Mat3A::ZERO;
         self.scale_p = Mat3A::from_diagonal(Vec3::splat(s0));
@@ -758,6 +769,7 @@ impl Vqf {
         self.bias = (self.bias + k_b * innovation).clamp(Vec3A::splat(-clip), Vec3A::splat(clip));
         self.scale =
             (self.scale + k_s * innovation).clamp(Vec3A::splat(-clip_s), Vec3A::splat(clip_s));
+        self.rate_factor = (Vec3A::ONE + self.scale).recip();
         let p_bb = p_bb - k_b * a.transpose();
         let p_ss = p_ss - k_s * c.transpose();
         // Keep P symmetric against f32 round-off.
@@ -899,7 +911,11 @@ impl Vqf {
                 let inv_n = 1.0 / a.motion_n as f32;
                 let r = Vec3::new(c.r_motion, c.r_motion, c.r_vertical) * inv_n;
                 // The vertical pseudo-measurement is a prior on the bias alone.
-                let mut h_s = r_acc * m_lp;
+                let mut h_s = if self.scale_observable {
+                    r_acc * m_lp
+                } else {
+                    Mat3A::ZERO
+                };
                 h_s.x_axis.z = 0.0;
                 h_s.y_axis.z = 0.0;
                 h_s.z_axis.z = 0.0;
@@ -916,6 +932,7 @@ impl Vqf {
                 a.rest_z * inv_n,
                 Vec3::splat(c.r_rest * inv_n),
             );
+            self.scale_observable = true;
         }
     }
 }
@@ -1045,7 +1062,8 @@ impl OrientationFilter for Vqf {
         }
 
         // Strapdown integration of the bias-corrected rate (right-multiplied: body rates).
-        let omega = gyro - self.bias - self.scale * gyro;
+        // The gyroscope reads (1 + s)·ω + b: at rest (g = b) the rate is exactly zero.
+        let omega = (gyro - self.bias) * self.rate_factor;
         if self.scale_estimated() {
             let r = Mat3A::from_quat(self.q_gyr);
             let a = &mut self.accum;

@@ -99,3 +99,62 @@ fn an_exact_gyroscope_keeps_a_zero_scale_estimate() {
         f.gyro_scale_error()
     );
 }
+
+#[test]
+fn a_learned_scale_error_leaves_a_resting_heading_still() {
+    // A large bias: the scale correction must not act on it once the sensor rests.
+    let rate = |t: f64| {
+        if (10.0..250.0).contains(&t) {
+            deg_s(
+                60.0 + 40.0 * (0.7 * t).sin(),
+                -50.0 + 30.0 * (0.5 * t).cos(),
+                80.0 + 50.0 * (0.3 * t).sin(),
+            )
+        } else {
+            DVec3::ZERO
+        }
+    };
+    let samples = generate(&Scenario {
+        duration_s: 430.0,
+        rate_rad_s: &rate,
+        gyro_bias_rad_s: deg_s(1.2, -1.0, 1.5),
+        gyro_scale_error: SCALE_ERROR,
+        ..Scenario::default()
+    });
+    let mut f = Vqf::default();
+    let (mut start, mut worst) = (None, 0.0f64);
+    run(&mut f, &samples, false, |i, f| {
+        if samples[i].t_s >= 260.0 {
+            let h = heading_error_deg(f.quat_6d(), samples[i].truth);
+            let h0 = *start.get_or_insert(h);
+            worst = worst.max((h - h0).abs());
+        }
+    });
+    assert!(
+        f.gyro_scale_error().abs().max_element() > 0.002,
+        "no scale error was learned: {}",
+        f.gyro_scale_error()
+    );
+    assert!(worst < 0.1, "6D heading moved {worst:.3}° in 170 s of rest");
+}
+
+#[test]
+fn no_scale_error_is_learned_before_a_bias_was_measured_at_rest() {
+    // Tumbling from the first sample at near-constant rates: bias and scale look alike.
+    let rate = |t: f64| {
+        deg_s(
+            60.0 + 40.0 * (0.7 * t).sin(),
+            -50.0 + 30.0 * (0.5 * t).cos(),
+            80.0 + 50.0 * (0.3 * t).sin(),
+        )
+    };
+    let samples = generate(&Scenario {
+        duration_s: 300.0,
+        rate_rad_s: &rate,
+        gyro_bias_rad_s: deg_s(1.2, -1.0, 1.5),
+        ..Scenario::default()
+    });
+    let mut f = Vqf::default();
+    run(&mut f, &samples, false, |_, _| {});
+    assert_eq!(f.gyro_scale_error(), glam::Vec3::ZERO);
+}
