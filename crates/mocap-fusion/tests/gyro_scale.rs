@@ -1,15 +1,6 @@
 //! A gyroscope scale error is learned from the inclination corrections while the sensor tumbles,
 //! and with it the 6D heading stops drifting.
 
-// Synthetic-data tests convert small counts and sample times and compare exact values.
-#![allow(
-    clippy::float_cmp,
-    clippy::cast_possible_truncation,
-    clippy::cast_sign_loss,
-    clippy::cast_lossless,
-    clippy::many_single_char_names
-)]
-
 mod common;
 
 use common::{Scenario, Synth, deg_s, generate, heading_error_deg, run};
@@ -18,19 +9,18 @@ use mocap_fusion::{OrientationFilter, Vqf, VqfParams};
 
 const SCALE_ERROR: DVec3 = DVec3::new(0.008, -0.005, 0.006);
 
-/// Five minutes of tumbling with a net rotation about every axis, after 10 s of rest.
+/// Tumbling with a net rotation about every axis (means 60, −50, 80 °/s).
+fn tumble(t: f64) -> DVec3 {
+    deg_s(
+        60.0 + 40.0 * (0.7 * t).sin(),
+        -50.0 + 30.0 * (0.5 * t).cos(),
+        80.0 + 50.0 * (0.3 * t).sin(),
+    )
+}
+
+/// Five minutes of tumbling after 10 s of rest.
 fn tumbling(scale_error: DVec3) -> Vec<Synth> {
-    let rate = |t: f64| {
-        if t < 10.0 {
-            DVec3::ZERO
-        } else {
-            deg_s(
-                60.0 + 40.0 * (0.7 * t).sin(),
-                -50.0 + 30.0 * (0.5 * t).cos(),
-                80.0 + 50.0 * (0.3 * t).sin(),
-            )
-        }
-    };
+    let rate = |t: f64| if t < 10.0 { DVec3::ZERO } else { tumble(t) };
     generate(&Scenario {
         duration_s: 310.0,
         rate_rad_s: &rate,
@@ -40,11 +30,11 @@ fn tumbling(scale_error: DVec3) -> Vec<Synth> {
     })
 }
 
-/// Largest 6D heading change over the last two minutes, degrees.
-fn heading_drift_deg(f: &mut Vqf, samples: &[Synth]) -> f64 {
+/// Largest 6D heading change from `from_s` on, degrees.
+fn heading_drift_deg(f: &mut Vqf, samples: &[Synth], from_s: f64) -> f64 {
     let (mut start, mut worst) = (None, 0.0f64);
     run(f, samples, false, |i, f| {
-        if samples[i].t_s >= 190.0 {
+        if samples[i].t_s >= from_s {
             let h = heading_error_deg(f.quat_6d(), samples[i].truth);
             let h0 = *start.get_or_insert(h);
             worst = worst.max((h - h0).abs());
@@ -69,13 +59,14 @@ fn the_scale_error_of_each_axis_converges() {
 #[test]
 fn a_learned_scale_error_stops_the_6d_heading_drift() {
     let samples = tumbling(SCALE_ERROR);
-    let with = heading_drift_deg(&mut Vqf::default(), &samples);
+    // Over the last two minutes.
+    let with = heading_drift_deg(&mut Vqf::default(), &samples, 190.0);
     let mut plain = Vqf::new(VqfParams {
         gyro_scale_estimation: false,
         ..VqfParams::default()
     })
     .unwrap();
-    let without = heading_drift_deg(&mut plain, &samples);
+    let without = heading_drift_deg(&mut plain, &samples, 190.0);
     assert_eq!(plain.gyro_scale_error(), glam::Vec3::ZERO);
     assert!(
         with < 1.0 && with < 0.2 * without,
@@ -105,11 +96,7 @@ fn a_learned_scale_error_leaves_a_resting_heading_still() {
     // A large bias: the scale correction must not act on it once the sensor rests.
     let rate = |t: f64| {
         if (10.0..250.0).contains(&t) {
-            deg_s(
-                60.0 + 40.0 * (0.7 * t).sin(),
-                -50.0 + 30.0 * (0.5 * t).cos(),
-                80.0 + 50.0 * (0.3 * t).sin(),
-            )
+            tumble(t)
         } else {
             DVec3::ZERO
         }
@@ -122,14 +109,7 @@ fn a_learned_scale_error_leaves_a_resting_heading_still() {
         ..Scenario::default()
     });
     let mut f = Vqf::default();
-    let (mut start, mut worst) = (None, 0.0f64);
-    run(&mut f, &samples, false, |i, f| {
-        if samples[i].t_s >= 260.0 {
-            let h = heading_error_deg(f.quat_6d(), samples[i].truth);
-            let h0 = *start.get_or_insert(h);
-            worst = worst.max((h - h0).abs());
-        }
-    });
+    let worst = heading_drift_deg(&mut f, &samples, 260.0);
     assert!(
         f.gyro_scale_error().abs().max_element() > 0.002,
         "no scale error was learned: {}",
@@ -141,16 +121,9 @@ fn a_learned_scale_error_leaves_a_resting_heading_still() {
 #[test]
 fn no_scale_error_is_learned_before_a_bias_was_measured_at_rest() {
     // Tumbling from the first sample at near-constant rates: bias and scale look alike.
-    let rate = |t: f64| {
-        deg_s(
-            60.0 + 40.0 * (0.7 * t).sin(),
-            -50.0 + 30.0 * (0.5 * t).cos(),
-            80.0 + 50.0 * (0.3 * t).sin(),
-        )
-    };
     let samples = generate(&Scenario {
         duration_s: 300.0,
-        rate_rad_s: &rate,
+        rate_rad_s: &tumble,
         gyro_bias_rad_s: deg_s(1.2, -1.0, 1.5),
         ..Scenario::default()
     });
