@@ -7,8 +7,10 @@
 //!
 //! ```text
 //! cargo run --release --example motion_eval -- --clips ../shared/data/motion/*.bvh
-//!     [--noise none|low|default|high] [--seed N] [--hold SECONDS]
+//!     [--noise none|low|default|high] [--seed N] [--hold SECONDS] [--inertial-tolerance M_S2]
 //! ```
+//!
+//! `--inertial-tolerance` sets the avatar's `root_inertial_tolerance_m_s2` (default 0, off).
 //!
 //! Frames are matched by frame id: the daemon numbers frames from the hub's counter (gaps
 //! included), so a frame's hub tick is its id plus the tick of the first sample the port took,
@@ -34,9 +36,10 @@ struct Args {
     seed: u64,
     noise: NoiseLevel,
     hold_s: f64,
+    inertial_tolerance_m_s2: f32,
 }
 
-const USAGE: &str = "usage: motion_eval --clips CLIP.bvh... [--noise none|low|default|high] [--seed N] [--hold SECONDS]";
+const USAGE: &str = "usage: motion_eval --clips CLIP.bvh... [--noise none|low|default|high] [--seed N] [--hold SECONDS] [--inertial-tolerance M_S2]";
 
 fn parse_args() -> Result<Args, String> {
     let mut args = Args {
@@ -44,6 +47,7 @@ fn parse_args() -> Result<Args, String> {
         seed: 1,
         noise: NoiseLevel::Default,
         hold_s: 3.0,
+        inertial_tolerance_m_s2: 0.0,
     };
     let mut it = std::env::args().skip(1);
     let mut in_clips = false;
@@ -71,6 +75,13 @@ fn parse_args() -> Result<Args, String> {
                     .and_then(|s| s.parse().ok())
                     .filter(|h: &f64| (1.5..=30.0).contains(h))
                     .ok_or("--hold needs seconds in 1.5..=30 (the calibration needs 1 s still)")?;
+            }
+            "--inertial-tolerance" => {
+                in_clips = false;
+                args.inertial_tolerance_m_s2 = it
+                    .next()
+                    .and_then(|s| s.parse().ok())
+                    .ok_or("--inertial-tolerance needs m/s² (0: off)")?;
             }
             _ if in_clips => args.clips.push(PathBuf::from(a)),
             other => return Err(format!("unexpected argument {other:?}\n{USAGE}")),
@@ -123,9 +134,15 @@ struct Run {
     calibrated: bool,
 }
 
-fn daemon_config(clip: &Path, link: &Path, rate_hz: f32) -> anyhow::Result<Config> {
+fn daemon_config(
+    clip: &Path,
+    link: &Path,
+    rate_hz: f32,
+    inertial_tolerance_m_s2: f32,
+) -> anyhow::Result<Config> {
     let text = format!(
-        "[[avatar]]\nid = 0\nrate_hz = {rate_hz}\nskeleton_bvh = {clip:?}\n\n\
+        "[[avatar]]\nid = 0\nrate_hz = {rate_hz}\nskeleton_bvh = {clip:?}\n\
+         root_inertial_tolerance_m_s2 = {inertial_tolerance_m_s2:?}\n\n\
          [[source]]\nkind = \"serial\"\npath = {link:?}\navatar = 0\n",
         clip = clip.display().to_string(),
         link = link.display().to_string(),
@@ -157,7 +174,12 @@ async fn evaluate(clip: &Path, args: &Args) -> anyhow::Result<Run> {
         .await
         .context("gRPC listener")?;
     let address = listener.local_addr().context("listener address")?;
-    let daemon = Daemon::new(daemon_config(clip, &link, rate_hz)?);
+    let daemon = Daemon::new(daemon_config(
+        clip,
+        &link,
+        rate_hz,
+        args.inertial_tolerance_m_s2,
+    )?);
     let (stop_daemon, stopped) = tokio::sync::oneshot::channel::<()>();
     let daemon_task = tokio::spawn(daemon.run(listener, async {
         let _ = stopped.await;

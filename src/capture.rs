@@ -13,7 +13,7 @@ use mocap_core::{AvatarId, BodyDimensions};
 use mocap_ingest::{HubEvent, SerialConfig, SourceStats, run_serial};
 use mocap_proto::v1 as pb;
 use mocap_sim::{HubOptions, ProceduralMotion, VirtualHub, VirtualSuit, random_mountings};
-use mocap_solver::SolverConfig;
+use mocap_solver::{ContactConfig, SolverConfig};
 use mocap_store::{AvatarSpec, FrameWriter, Store};
 use tokio::sync::oneshot;
 use tonic::Status;
@@ -354,6 +354,10 @@ fn pipeline(
 ) -> anyhow::Result<(AvatarPipeline, PipelineHandle)> {
     let solver = SolverConfig {
         auto_calibrate: avatar.auto_calibrate.pose(),
+        contact: ContactConfig {
+            inertial_tolerance_m_s2: avatar.root_inertial_tolerance_m_s2,
+            ..ContactConfig::default()
+        },
         ..SolverConfig::default()
     };
     let file = config

@@ -262,6 +262,11 @@ pub struct AvatarConfig {
     /// parent's (for Hips, the hip height). They override the height's proportions or the BVH.
     #[serde(default)]
     pub segments: BTreeMap<String, f32>,
+    /// Root translation: while no stationary foot is down, how much faster than the hips
+    /// module's acceleration the feet may change the hips' velocity, m/s² (docs/solver.md,
+    /// "Inertial bound"); 0, the default, takes the feet's proposal as it is.
+    #[serde(default)]
+    pub root_inertial_tolerance_m_s2: f32,
 }
 
 /// Automatic calibration of an avatar.
@@ -456,6 +461,7 @@ impl Config {
                 skeleton_bvh: None,
                 skeleton_map: None,
                 segments: BTreeMap::new(),
+                root_inertial_tolerance_m_s2: 0.0,
             }],
             sources: vec![SourceConfig::Simulated {
                 avatar: 0,
@@ -510,6 +516,14 @@ impl Config {
                     format!("avatar[{i}].height_m"),
                     avatar.height_m,
                     "allowed: 0.5..=2.5 m",
+                ));
+            }
+            let tolerance = avatar.root_inertial_tolerance_m_s2;
+            if !(0.0..=100.0).contains(&tolerance) {
+                return Err(invalid(
+                    format!("avatar[{i}].root_inertial_tolerance_m_s2"),
+                    tolerance,
+                    "allowed: 0..=100 m/s² (0: off)",
                 ));
             }
             avatar.module_layout(i)?;

@@ -48,6 +48,10 @@ fn every_error_names_its_key() {
         (format!("{AVATAR}rate_hz = 5000\n"), "avatar[0].rate_hz"),
         (format!("{AVATAR}height_m = 3.0\n"), "avatar[0].height_m"),
         (
+            format!("{AVATAR}root_inertial_tolerance_m_s2 = -1.0\n"),
+            "avatar[0].root_inertial_tolerance_m_s2",
+        ),
+        (
             format!("{AVATAR}layout = [\"Hips\", \"Tail\"]\n"),
             "avatar[0].layout[1]",
         ),

@@ -5,8 +5,9 @@
 //!
 //! ```text
 //! cargo run --release -p mocap-solver --example clip_eval -- --clips ../shared/data/motion/*.bvh
-//!     [--seed N] [--noise none|low|default|high]
+//!     [--seed N] [--noise none|low|default|high] [--inertial-tolerance M_S2]
 //! ```
+//! `--inertial-tolerance` sets `ContactConfig::inertial_tolerance_m_s2` (default 0, off).
 //! Exits 2 when a clip is missing or unreadable.
 
 use std::path::PathBuf;
@@ -20,18 +21,20 @@ use mocap_sim::{
     BvhMotion, BvhOptions, ContactCriteria, MotionScore, NoiseLevel, Scorer, SensorNoise,
     VirtualSuit,
 };
-use mocap_solver::{Solver, SolverConfig};
+use mocap_solver::{ContactConfig, Solver, SolverConfig};
 
 struct Args {
     clips: Vec<PathBuf>,
     seed: u64,
     noise: NoiseLevel,
+    inertial_tolerance_m_s2: f32,
 }
 
 fn parse_args() -> Result<Args, String> {
     let mut clips = Vec::new();
     let mut seed = 1;
     let mut noise = NoiseLevel::None;
+    let mut inertial_tolerance_m_s2 = 0.0;
     let mut args = std::env::args().skip(1);
     let mut in_clips = false;
     while let Some(a) = args.next() {
@@ -54,14 +57,31 @@ fn parse_args() -> Result<Args, String> {
                     other => return Err(format!("--noise {other:?}: none, low, default or high")),
                 };
             }
+            "--inertial-tolerance" => {
+                in_clips = false;
+                inertial_tolerance_m_s2 = args
+                    .next()
+                    .and_then(|s| s.parse().ok())
+                    .filter(|t: &f32| t.is_finite() && *t >= 0.0)
+                    .ok_or("--inertial-tolerance needs m/s² ≥ 0 (0: off)")?;
+            }
             _ if in_clips => clips.push(PathBuf::from(a)),
             other => return Err(format!("unexpected argument {other:?}")),
         }
     }
     if clips.is_empty() {
-        return Err("usage: clip_eval --clips CLIP.bvh... [--seed N] [--noise LEVEL]".into());
+        return Err(
+            "usage: clip_eval --clips CLIP.bvh... [--seed N] [--noise LEVEL] \
+             [--inertial-tolerance M_S2]"
+                .into(),
+        );
     }
-    Ok(Args { clips, seed, noise })
+    Ok(Args {
+        clips,
+        seed,
+        noise,
+        inertial_tolerance_m_s2,
+    })
 }
 
 /// splitmix64: a small seeded generator for repeatable mountings.
@@ -96,7 +116,8 @@ fn v(x: Vector3) -> Vec3 {
     Vec3::from(x)
 }
 
-fn evaluate(path: &PathBuf, seed: u64, noise_level: NoiseLevel) -> Result<MotionScore, String> {
+fn evaluate(path: &PathBuf, args: &Args) -> Result<MotionScore, String> {
+    let (seed, noise_level) = (args.seed, args.noise);
     let motion = BvhMotion::from_file(path, None, BvhOptions::default())
         .map_err(|e| format!("{}: {e}", path.display()))?;
     let dims = motion.dimensions().clone();
@@ -122,7 +143,13 @@ fn evaluate(path: &PathBuf, seed: u64, noise_level: NoiseLevel) -> Result<Motion
         &layout,
         rate_f32,
         // The foot's sole points come with the clip's dimensions.
-        SolverConfig::default(),
+        SolverConfig {
+            contact: ContactConfig {
+                inertial_tolerance_m_s2: args.inertial_tolerance_m_s2,
+                ..ContactConfig::default()
+            },
+            ..SolverConfig::default()
+        },
     )
     .map_err(|e| e.to_string())?;
     let mut noise = SensorNoise::new(noise_level, layout.len(), rate_f32, seed);
@@ -174,7 +201,7 @@ fn main() -> ExitCode {
     }
     println!("{}", MotionScore::TABLE_HEADER);
     for clip in &args.clips {
-        match evaluate(clip, args.seed, args.noise) {
+        match evaluate(clip, &args) {
             Ok(s) => {
                 let name = clip.file_name().map_or_else(
                     || clip.display().to_string(),

@@ -157,6 +157,12 @@ pub struct ContactConfig {
     /// The height scale of the pivot choice: a sole point this far above the foot's lowest
     /// point costs as much as a departure of `pivot_speed_tolerance_m_s`, m.
     pub pivot_height_tolerance_m: f32,
+    /// While no supporting foot's module is stationary, how fast the feet may change the
+    /// root's velocity beyond what the hips module's acceleration says, m/s²: a larger departure
+    /// of the feet's proposed shift from the inertial prediction is taken only up to this bound.
+    /// A stationary supporting foot is always followed exactly. 0 (the default) = no bound; 4 is
+    /// the value evaluated in docs/accuracy.md.
+    pub inertial_tolerance_m_s2: f32,
 }
 
 impl Default for ContactConfig {
@@ -167,6 +173,7 @@ impl Default for ContactConfig {
             height_tolerance_m: 0.03,
             pivot_speed_tolerance_m_s: 0.24,
             pivot_height_tolerance_m: 0.01,
+            inertial_tolerance_m_s2: 0.0,
         }
     }
 }

@@ -506,11 +506,22 @@ impl Solver {
                 support[usize::from(lowest[1] < lowest[0])] = true;
             }
             let count = support.iter().filter(|&&s| s).count().max(1) as f32;
-            let shift = (0..2)
+            let mut shift = (0..2)
                 .filter(|&f| support[f])
                 .map(|f| proposal[f])
                 .sum::<glam::Vec2>()
                 / count;
+            // The optional inertial bound: with no stationary foot under the body (a push-off,
+            // a turn on the toes) the proposal may come from a foot that slides or pivots about
+            // a point off its sole, so it may change the root's velocity only as fast as the
+            // tolerance allows beyond the hips module's own acceleration. A stationary foot is
+            // followed exactly, so the shifts still telescope whenever one is down.
+            let anchored = (0..2).any(|f| support[f] && self.foot_still[f]);
+            let bound = c.inertial_tolerance_m_s2 * dt_s * dt_s;
+            let departure = shift - predicted;
+            if !anchored && bound > 0.0 && departure.length() > bound {
+                shift = predicted + departure * (bound / departure.length());
+            }
             self.root.velocity_m_s = shift / dt_s;
             self.contacts = support;
             self.root.position_m.x += shift.x;

@@ -4,7 +4,7 @@ mod common;
 
 use std::f64::consts::{PI, TAU};
 
-use common::{empty_parts, frame, random_mountings};
+use common::{empty_parts, frame, frames_in, random_mountings};
 use glam::{DQuat, DVec3, Vec3};
 use mocap_core::{BodyDimensions, BoneId, DEFAULT_MODULE_LAYOUT};
 use mocap_sim::{Motion, Pose, VirtualSuit};
@@ -127,13 +127,7 @@ fn straight_walk_root_error_stays_bounded() {
     let mut path_m = 0.0f32;
     let mut previous: Option<Vec3> = None;
     let mut worst_m = 0.0f32;
-    #[allow(
-        clippy::cast_possible_truncation,
-        clippy::cast_sign_loss,
-        reason = "test sizes"
-    )]
-    let frames = (duration_s * 120.0) as u64;
-    for k in 0..frames {
+    for k in 0..frames_in(duration_s) {
         let f = frame(&suit, k);
         if !solver.solve(&f.modules, &mut out).unwrap().is_calibrated() {
             continue;

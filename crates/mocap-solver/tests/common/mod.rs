@@ -62,6 +62,17 @@ pub(crate) fn random_mountings(n: usize, seed: u64) -> Vec<Quat> {
     (0..n).map(|_| rng.rotation()).collect()
 }
 
+/// Frames in `duration_s` at [`RATE_HZ`].
+pub(crate) fn frames_in(duration_s: f64) -> u64 {
+    #[allow(
+        clippy::cast_possible_truncation,
+        clippy::cast_sign_loss,
+        reason = "test durations"
+    )]
+    let n = (duration_s * RATE_HZ) as u64;
+    n
+}
+
 pub(crate) fn frame<M: Motion>(suit: &VirtualSuit<M>, k: u64) -> Frame {
     suit.sample(AvatarId(0), FrameId(k), CaptureTime(0), k as f64 / RATE_HZ)
 }

@@ -1,0 +1,114 @@
+//! With the inertial bound on, a supporting foot that slides while it turns fast (its module far
+//! from stationary) does not drag the hips: with no stationary foot down, the feet may change the
+//! root's velocity only as fast as `ContactConfig::inertial_tolerance_m_s2` allows beyond the
+//! hips module's acceleration.
+
+mod common;
+
+use common::{empty_parts, frame, frames_in, random_mountings};
+use glam::{DQuat, DVec3, Vec2, Vec3};
+use mocap_core::{BodyDimensions, BoneId, DEFAULT_MODULE_LAYOUT};
+use mocap_sim::{Motion, Pose, VirtualSuit};
+use mocap_solver::{ContactConfig, Solver, SolverConfig};
+
+const HOLD_S: f64 = 2.0;
+const LIFT_S: f64 = 1.0;
+/// The turn starts half a second after the lift and lasts `TURN_S`; then everything rests.
+const TURN_START_S: f64 = HOLD_S + LIFT_S + 0.5;
+const TURN_S: f64 = 0.15;
+const END_S: f64 = TURN_START_S + TURN_S + 1.0;
+/// The left leg is abducted so that its ankle is about 10 cm outward of the hip joint; turning
+/// the whole leg about the vertical then sweeps the foot along an arc under the still hips.
+const ABDUCTION_RAD: f64 = 0.12;
+/// How far the left leg and foot turn about the vertical (peak rate 1.5 × 1.2 / 0.15 s = 12 rad/s,
+/// the foot's ankle sliding 12 cm).
+const TURN_RAD: f64 = 1.2;
+
+/// Stands, lifts the right foot, then turns the left leg quickly about the vertical with the
+/// hips held still: the stance foot slides on the floor, as in a turn on one foot where the
+/// foot does not pivot about a point of its own sole.
+struct SlidingTurn {
+    leg_m: f64,
+    hip_z_m: f64,
+}
+
+fn smooth(x: f64) -> f64 {
+    let s = x.clamp(0.0, 1.0);
+    s * s * (3.0 - 2.0 * s)
+}
+
+impl Motion for SlidingTurn {
+    fn pose(&self, t_s: f64) -> Pose {
+        let mut r = [DQuat::IDENTITY; BoneId::COUNT];
+        let lift = smooth((t_s - HOLD_S) / LIFT_S);
+        r[BoneId::RIGHT_UP_LEG.index()] = DQuat::from_rotation_y(-0.6 * lift);
+        r[BoneId::RIGHT_LEG.index()] = DQuat::from_rotation_y(1.4 * lift);
+        let abduct = DQuat::from_rotation_x(ABDUCTION_RAD * lift);
+        let yaw = TURN_RAD * smooth((t_s - TURN_START_S) / TURN_S);
+        r[BoneId::LEFT_UP_LEG.index()] = DQuat::from_rotation_z(yaw) * abduct;
+        // The foot stays flat on the floor.
+        r[BoneId::LEFT_FOOT.index()] = abduct.inverse();
+        // Hips still; the left ankle stays at its rest height.
+        let drop = self.leg_m * (1.0 - (ABDUCTION_RAD * lift).cos());
+        Pose {
+            root_position_m: DVec3::new(0.0, 0.0, self.hip_z_m - drop),
+            local_rotations: r,
+        }
+    }
+}
+
+/// Horizontal travel of the solved hips from just before the turn to the end, m.
+fn hips_travel_m(contact: ContactConfig) -> f32 {
+    let dims = BodyDimensions::default();
+    let layout = DEFAULT_MODULE_LAYOUT.to_vec();
+    let motion = SlidingTurn {
+        leg_m: f64::from(dims.segment_length(BoneId::LEFT_LEG))
+            + f64::from(dims.segment_length(BoneId::LEFT_FOOT)),
+        hip_z_m: f64::from(dims.offset(BoneId::HIPS).z),
+    };
+    let suit = VirtualSuit::new(
+        motion,
+        dims.clone(),
+        layout.clone(),
+        &random_mountings(layout.len(), 5),
+    );
+    let config = SolverConfig {
+        contact,
+        ..SolverConfig::default()
+    };
+    let mut solver = Solver::new(dims, &layout, 120.0, config).unwrap();
+    let mut out = empty_parts();
+    let mut start: Option<Vec2> = None;
+    let mut travel = f32::NAN;
+    for k in 0..frames_in(END_S) {
+        let f = frame(&suit, k);
+        let calibrated = solver.solve(&f.modules, &mut out).unwrap().is_calibrated();
+        #[allow(clippy::cast_precision_loss, reason = "frame counts")]
+        let t_s = k as f64 / 120.0;
+        if !calibrated || t_s < TURN_START_S - 0.1 {
+            continue;
+        }
+        let hips = Vec3::from(out[BoneId::HIPS.index()].position_m).truncate();
+        let start = *start.get_or_insert(hips);
+        travel = (hips - start).length();
+    }
+    travel
+}
+
+#[test]
+fn a_sliding_turning_support_foot_does_not_drag_the_hips() {
+    let bounded = hips_travel_m(ContactConfig {
+        inertial_tolerance_m_s2: 4.0,
+        ..ContactConfig::default()
+    });
+    let unbounded = hips_travel_m(ContactConfig {
+        inertial_tolerance_m_s2: 0.0,
+        ..ContactConfig::default()
+    });
+    assert!(
+        bounded < 0.06 && bounded < 0.5 * unbounded,
+        "hips travelled {:.1} mm with the bound, {:.1} mm without",
+        bounded * 1e3,
+        unbounded * 1e3
+    );
+}
