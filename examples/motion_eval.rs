@@ -81,7 +81,8 @@ fn parse_args() -> Result<Args, String> {
                 args.inertial_tolerance_m_s2 = it
                     .next()
                     .and_then(|s| s.parse().ok())
-                    .ok_or("--inertial-tolerance needs m/s² (0: off)")?;
+                    .filter(|t: &f32| (0.0..=100.0).contains(t))
+                    .ok_or("--inertial-tolerance needs m/s² in 0..=100 (0: off)")?;
             }
             _ if in_clips => args.clips.push(PathBuf::from(a)),
             other => return Err(format!("unexpected argument {other:?}\n{USAGE}")),

@@ -52,6 +52,14 @@ fn every_error_names_its_key() {
             "avatar[0].root_inertial_tolerance_m_s2",
         ),
         (
+            format!("{AVATAR}root_inertial_tolerance_m_s2 = 101.0\n"),
+            "avatar[0].root_inertial_tolerance_m_s2",
+        ),
+        (
+            format!("{AVATAR}root_inertial_tolerance_m_s2 = nan\n"),
+            "avatar[0].root_inertial_tolerance_m_s2",
+        ),
+        (
             format!("{AVATAR}layout = [\"Hips\", \"Tail\"]\n"),
             "avatar[0].layout[1]",
         ),

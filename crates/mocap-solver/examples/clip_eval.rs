@@ -62,8 +62,8 @@ fn parse_args() -> Result<Args, String> {
                 inertial_tolerance_m_s2 = args
                     .next()
                     .and_then(|s| s.parse().ok())
-                    .filter(|t: &f32| t.is_finite() && *t >= 0.0)
-                    .ok_or("--inertial-tolerance needs m/s² ≥ 0 (0: off)")?;
+                    .filter(|t: &f32| (0.0..=100.0).contains(t))
+                    .ok_or("--inertial-tolerance needs m/s² in 0..=100 (0: off)")?;
             }
             _ if in_clips => clips.push(PathBuf::from(a)),
             other => return Err(format!("unexpected argument {other:?}")),

@@ -1,11 +1,12 @@
 //! With the inertial bound on, a supporting foot that slides while it turns fast (its module far
-//! from stationary) does not drag the hips: with no stationary foot down, the feet may change the
-//! root's velocity only as fast as `ContactConfig::inertial_tolerance_m_s2` allows beyond the
-//! hips module's acceleration.
+//! from stationary) drags the still hips at most `½·A·T²` over a turn of `T` seconds: with no
+//! stationary foot down, the feet may change the root's velocity only as fast as
+//! `A = ContactConfig::inertial_tolerance_m_s2` allows beyond the hips module's acceleration.
+//! Without the bound the hips follow the sliding foot.
 
 mod common;
 
-use common::{empty_parts, frame, frames_in, random_mountings};
+use common::{RATE_HZ, empty_parts, frame, frames_in, random_mountings};
 use glam::{DQuat, DVec3, Vec2, Vec3};
 use mocap_core::{BodyDimensions, BoneId, DEFAULT_MODULE_LAYOUT};
 use mocap_sim::{Motion, Pose, VirtualSuit};
@@ -76,15 +77,15 @@ fn hips_travel_m(contact: ContactConfig) -> f32 {
         contact,
         ..SolverConfig::default()
     };
-    let mut solver = Solver::new(dims, &layout, 120.0, config).unwrap();
+    #[allow(clippy::cast_possible_truncation, reason = "a small rate")]
+    let mut solver = Solver::new(dims, &layout, RATE_HZ as f32, config).unwrap();
     let mut out = empty_parts();
     let mut start: Option<Vec2> = None;
     let mut travel = f32::NAN;
     for k in 0..frames_in(END_S) {
         let f = frame(&suit, k);
         let calibrated = solver.solve(&f.modules, &mut out).unwrap().is_calibrated();
-        #[allow(clippy::cast_precision_loss, reason = "frame counts")]
-        let t_s = k as f64 / 120.0;
+        let t_s = k as f64 / RATE_HZ;
         if !calibrated || t_s < TURN_START_S - 0.1 {
             continue;
         }
@@ -96,19 +97,23 @@ fn hips_travel_m(contact: ContactConfig) -> f32 {
 }
 
 #[test]
-fn a_sliding_turning_support_foot_does_not_drag_the_hips() {
+fn a_sliding_turning_support_foot_drags_the_hips_at_most_the_bound() {
+    let tolerance_m_s2 = 4.0f32;
     let bounded = hips_travel_m(ContactConfig {
-        inertial_tolerance_m_s2: 4.0,
+        inertial_tolerance_m_s2: tolerance_m_s2,
         ..ContactConfig::default()
     });
     let unbounded = hips_travel_m(ContactConfig {
         inertial_tolerance_m_s2: 0.0,
         ..ContactConfig::default()
     });
+    #[allow(clippy::cast_possible_truncation, reason = "a short duration")]
+    let limit_m = 1.05 * 0.5 * tolerance_m_s2 * (TURN_S as f32).powi(2);
     assert!(
-        bounded < 0.06 && bounded < 0.5 * unbounded,
-        "hips travelled {:.1} mm with the bound, {:.1} mm without",
+        bounded <= limit_m && unbounded > 0.1,
+        "hips travelled {:.1} mm with the bound (at most {:.1} mm), {:.1} mm without",
         bounded * 1e3,
+        limit_m * 1e3,
         unbounded * 1e3
     );
 }

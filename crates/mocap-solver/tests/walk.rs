@@ -8,7 +8,7 @@ use common::{empty_parts, frame, frames_in, random_mountings};
 use glam::{DQuat, DVec3, Vec3};
 use mocap_core::{BodyDimensions, BoneId, DEFAULT_MODULE_LAYOUT};
 use mocap_sim::{Motion, Pose, VirtualSuit};
-use mocap_solver::{Solver, SolverConfig};
+use mocap_solver::{ContactConfig, Solver, SolverConfig};
 
 const HOLD_S: f64 = 2.0;
 const STEP_S: f64 = 1e-4;
@@ -110,8 +110,8 @@ impl Motion for StraightWalk {
     }
 }
 
-#[test]
-fn straight_walk_root_error_stays_bounded() {
+/// Walks 20 s straight with `contact`; asserts the root error stays within 3 % of the path.
+fn assert_straight_walk_root_error_bounded(contact: ContactConfig) {
     let dims = BodyDimensions::default();
     let layout = DEFAULT_MODULE_LAYOUT.to_vec();
     let duration_s = 20.0;
@@ -121,7 +121,11 @@ fn straight_walk_root_error_stays_bounded() {
         layout.clone(),
         &random_mountings(layout.len(), 31),
     );
-    let mut solver = Solver::new(dims, &layout, 120.0, SolverConfig::default()).unwrap();
+    let config = SolverConfig {
+        contact,
+        ..SolverConfig::default()
+    };
+    let mut solver = Solver::new(dims, &layout, 120.0, config).unwrap();
     let mut out = empty_parts();
     let mut offset = None;
     let mut path_m = 0.0f32;
@@ -146,4 +150,20 @@ fn straight_walk_root_error_stays_bounded() {
         worst_m < 0.03 * path_m,
         "root error {worst_m} m over {path_m} m"
     );
+}
+
+#[test]
+fn straight_walk_root_error_stays_bounded() {
+    assert_straight_walk_root_error_bounded(ContactConfig::default());
+}
+
+/// The bound never acts while a planted foot's module is stationary, so even this walk's hips
+/// accelerometer, which aliases the walk's abrupt changes of velocity into an 8 m/s² mean, does
+/// not move the root.
+#[test]
+fn straight_walk_with_the_inertial_bound_stays_bounded() {
+    assert_straight_walk_root_error_bounded(ContactConfig {
+        inertial_tolerance_m_s2: 4.0,
+        ..ContactConfig::default()
+    });
 }
