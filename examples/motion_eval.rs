@@ -10,7 +10,7 @@
 //!     [--noise none|low|default|high] [--seed N] [--hold SECONDS] [--inertial-tolerance M_S2]
 //! ```
 //!
-//! `--inertial-tolerance` sets the avatar's `root_inertial_tolerance_m_s2` (default 0, off).
+//! `--inertial-tolerance` sets the avatar's `root_inertial_tolerance_m_s2` (default 4; 0 = off).
 //!
 //! Frames are matched by frame id: the daemon numbers frames from the hub's counter (gaps
 //! included), so a frame's hub tick is its id plus the tick of the first sample the port took,
@@ -47,7 +47,7 @@ fn parse_args() -> Result<Args, String> {
         seed: 1,
         noise: NoiseLevel::Default,
         hold_s: 3.0,
-        inertial_tolerance_m_s2: 0.0,
+        inertial_tolerance_m_s2: mocap_solver::ContactConfig::default().inertial_tolerance_m_s2,
     };
     let mut it = std::env::args().skip(1);
     let mut in_clips = false;

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use mocap_core::{AvatarId, BodyDimensions, BoneId, DEFAULT_MODULE_LAYOUT};
 use mocap_fusion::FusionConfig;
 use mocap_sim::{BvhMotion, BvhOptions, NoiseLevel};
-use mocap_solver::CalibrationPose;
+use mocap_solver::{CalibrationPose, ContactConfig};
 use mocap_store::AvatarSpec;
 use mocap_udp::{UdpConfig, VmcConfig};
 use serde::Deserialize;
@@ -264,8 +264,8 @@ pub struct AvatarConfig {
     pub segments: BTreeMap<String, f32>,
     /// Root translation: while no stationary foot is down, how much faster than the hips
     /// module's acceleration the feet may change the hips' velocity, m/s² (docs/solver.md,
-    /// "Inertial bound"); 0, the default, takes the feet's proposal as it is.
-    #[serde(default)]
+    /// "Inertial bound"); default 4, 0 takes the feet's proposal as it is.
+    #[serde(default = "default_inertial_tolerance")]
     pub root_inertial_tolerance_m_s2: f32,
 }
 
@@ -366,6 +366,10 @@ fn default_seed() -> u64 {
 fn default_true() -> bool {
     true
 }
+fn default_inertial_tolerance() -> f32 {
+    ContactConfig::default().inertial_tolerance_m_s2
+}
+
 fn default_auto_calibrate() -> AutoCalibrate {
     AutoCalibrate::NPose
 }
@@ -461,7 +465,7 @@ impl Config {
                 skeleton_bvh: None,
                 skeleton_map: None,
                 segments: BTreeMap::new(),
-                root_inertial_tolerance_m_s2: 0.0,
+                root_inertial_tolerance_m_s2: default_inertial_tolerance(),
             }],
             sources: vec![SourceConfig::Simulated {
                 avatar: 0,

@@ -20,18 +20,29 @@ pub trait Motion: Send + Sync {
     fn pose(&self, t_s: f64) -> Pose;
 }
 
-/// The built-in motion of `mocapd --simulate`: walks a circle of 2.5 m radius at about 1 m/s,
-/// turning continuously, with a gait cycle of 1.1 s: legs, knees and feet swing, arms swing
-/// against the legs, the pelvis and chest counter-rotate, and the head nods every 4 s. It starts
-/// facing +X; with [`ProceduralMotion::with_hold`] it first stands still in the rest pose (for
-/// calibration) and blends into the walk over one second.
+/// The built-in motion of `mocapd --simulate`: walks a circle of 2.5 m radius at 1 m/s, turning
+/// continuously, with a gait cycle of 1.1 s. The hips move at a constant speed along the circle;
+/// each foot is planted flat on the floor for 55 % of the cycle at a footstep under the path
+/// (so a stance foot does not slide) and swings to the next footstep in between; the legs reach
+/// their feet by two-link inverse kinematics, knees forward. Arms swing against the legs, the
+/// pelvis and chest counter-rotate, and the head nods every 4 s. It starts facing +X; with
+/// [`ProceduralMotion::with_hold`] it first stands still in the rest pose (for calibration) and
+/// blends into the walk over one second.
 #[derive(Debug, Clone)]
 pub struct ProceduralMotion {
     hip_height_m: f64,
     hold_s: f64,
+    /// Hip joint relative to the hip centre (right, left), hips frame.
+    hip_joints_m: [DVec3; 2],
+    thigh_m: f64,
+    shank_m: f64,
 }
 
 const BLEND_S: f64 = 1.0;
+/// Fraction of the gait cycle a foot is planted.
+const STANCE_FRACTION: f64 = 0.55;
+/// How high a swinging ankle rises above its planted height, m.
+const SWING_LIFT_M: f64 = 0.07;
 
 const CIRCLE_RADIUS_M: f64 = 2.5;
 const WALK_SPEED_M_S: f64 = 1.0;
@@ -47,9 +58,14 @@ impl ProceduralMotion {
     /// slightly lowered by the bent knees).
     #[must_use]
     pub fn new(dimensions: &BodyDimensions) -> Self {
+        let length = |bone: BoneId| f64::from(dimensions.segment_length(bone));
         Self {
             hip_height_m: f64::from(dimensions.offset(BoneId::HIPS).z),
             hold_s: 0.0,
+            hip_joints_m: [BoneId::RIGHT_UP_LEG, BoneId::LEFT_UP_LEG]
+                .map(|b| dimensions.offset(b).as_dvec3()),
+            thigh_m: length(BoneId::RIGHT_LEG),
+            shank_m: length(BoneId::RIGHT_FOOT),
         }
     }
 
@@ -60,42 +76,134 @@ impl ProceduralMotion {
         self
     }
 
+    /// How far into the walk at `t_s` (0 during the hold, 1 once blended in), and how far the hips
+    /// have come along the circle, m: the speed ramps up with the amplitude, so the feet stay
+    /// planted during the blend too.
+    fn progress(&self, t_s: f64) -> (f64, f64) {
+        if self.hold_s <= 0.0 {
+            return (1.0, WALK_SPEED_M_S * t_s);
+        }
+        let x = ((t_s - self.hold_s) / BLEND_S).max(0.0);
+        if x >= 1.0 {
+            return (1.0, WALK_SPEED_M_S * BLEND_S * (x - 0.5));
+        }
+        // The C² smootherstep and its integral.
+        let a = x * x * x * (x * (6.0 * x - 15.0) + 10.0);
+        let integral = x * x * x * x * (x * (x - 3.0) + 2.5);
+        (a, WALK_SPEED_M_S * BLEND_S * integral)
+    }
+
+    /// The point of the circle `arc_m` along it, and the heading there.
+    fn on_path(arc_m: f64) -> (DVec3, f64) {
+        // Counter-clockwise from (0, -R), where the tangent is +X.
+        let around = arc_m / CIRCLE_RADIUS_M - PI / 2.0;
+        (
+            DVec3::new(
+                CIRCLE_RADIUS_M * around.cos(),
+                CIRCLE_RADIUS_M * around.sin(),
+                0.0,
+            ),
+            around + PI / 2.0,
+        )
+    }
+
+    /// The ankle of foot `side` (0 right, 1 left) on the floor: position and heading at `t_s`.
+    /// Footstep `k` is planted where the hips are half-way through its stance, beside the path.
+    fn ankle(&self, side: usize, t_s: f64, ankle_z_m: f64, lift_m: f64) -> (DVec3, f64) {
+        // The left foot is half a cycle behind the right.
+        #[allow(clippy::cast_precision_loss, reason = "side is 0 or 1")]
+        let cycle = t_s / GAIT_PERIOD_S - 0.5 * side as f64;
+        let k = cycle.floor();
+        let u = cycle - k;
+        let step = |k: f64| {
+            let mid_s = (k + 0.5 * STANCE_FRACTION + 0.5 * side as f64) * GAIT_PERIOD_S;
+            self.progress(mid_s).1
+        };
+        let lateral = self.hip_joints_m[side].y;
+        let place = |arc_m: f64| {
+            let (p, heading) = Self::on_path(arc_m);
+            let left = DVec3::new(-heading.sin(), heading.cos(), 0.0);
+            (p + left * lateral + DVec3::Z * ankle_z_m, heading)
+        };
+        if u < STANCE_FRACTION {
+            return place(step(k));
+        }
+        // Swing: a C² ease between the footsteps, the lift a C² bump.
+        let x = (u - STANCE_FRACTION) / (1.0 - STANCE_FRACTION);
+        let ease = x * x * x * (x * (6.0 * x - 15.0) + 10.0);
+        let (from, to) = (step(k), step(k + 1.0));
+        let (p, heading) = place(from + (to - from) * ease);
+        (p + DVec3::Z * lift_m * (PI * x).sin().powi(3), heading)
+    }
+
+    /// Thigh and shank world orientations that put the ankle at `ankle`, knee toward `forward`.
+    fn leg_ik(&self, hip_joint: DVec3, ankle: DVec3, forward: DVec3) -> (DQuat, DQuat) {
+        let (l1, l2) = (self.thigh_m, self.shank_m);
+        let d = ankle - hip_joint;
+        let reach = d.length().clamp((l1 - l2).abs() + 1e-9, l1 + l2);
+        let down = d / d.length().max(1e-12);
+        let axis = forward.cross(down).normalize_or_zero();
+        let axis = if axis == DVec3::ZERO { DVec3::Y } else { axis };
+        let cos = |x: f64| x.clamp(-1.0, 1.0).acos();
+        let hip_angle = cos((l1 * l1 + reach * reach - l2 * l2) / (2.0 * l1 * reach));
+        let knee = PI - cos((l1 * l1 + l2 * l2 - reach * reach) / (2.0 * l1 * l2));
+        let thigh_dir = DQuat::from_axis_angle(axis, -hip_angle) * down;
+        // The thigh frame: its -Z along the thigh, its Y the knee axis.
+        let z = -thigh_dir;
+        let x = axis.cross(z);
+        let thigh = DQuat::from_mat3(&glam::DMat3::from_cols(x, axis, z)).normalize();
+        (thigh, thigh * DQuat::from_rotation_y(knee))
+    }
+
     fn walk(&self, t_s: f64) -> Pose {
         let mut q = [DQuat::IDENTITY; BoneId::COUNT];
         let mut set = |bone: BoneId, rotation: DQuat| q[bone.index()] = rotation;
-        // Gait phase and the heading along the circle (counter-clockwise, facing the tangent).
         let phase = TAU * t_s / GAIT_PERIOD_S;
-        // Counter-clockwise from (0, -R), where the tangent is +X.
-        let around = WALK_SPEED_M_S / CIRCLE_RADIUS_M * t_s - PI / 2.0;
-        let heading = around + PI / 2.0;
-        let root = DVec3::new(
-            CIRCLE_RADIUS_M * around.cos(),
-            CIRCLE_RADIUS_M * around.sin(),
-            self.hip_height_m - 0.03 + 0.015 * (2.0 * phase).cos(),
-        );
+        let (amplitude, arc_m) = self.progress(t_s);
+        let (path, heading) = Self::on_path(arc_m);
         // Pitch about the part's y (left) axis: positive turns +Z toward +X, so a negative pitch
         // swings a hanging limb forward.
         let pitch = DQuat::from_rotation_y;
         let roll = DQuat::from_rotation_x;
         let yaw = DQuat::from_rotation_z;
 
-        set(
-            BoneId::HIPS,
-            yaw(heading + deg(6.0) * phase.sin()) * roll(deg(3.0) * phase.cos()) * pitch(deg(4.0)),
-        );
-        for (side_phase, up_leg, leg, foot) in [
-            (
-                0.0,
-                BoneId::RIGHT_UP_LEG,
-                BoneId::RIGHT_LEG,
-                BoneId::RIGHT_FOOT,
-            ),
-            (PI, BoneId::LEFT_UP_LEG, BoneId::LEFT_LEG, BoneId::LEFT_FOOT),
-        ] {
-            let p = phase + side_phase;
-            set(up_leg, pitch(-deg(22.0) * p.sin() - deg(5.0)));
-            set(leg, pitch(deg(25.0) + deg(20.0) * (p + 1.2).sin()));
-            set(foot, pitch(-deg(8.0) * (p + 0.6).sin()));
+        // The hips vault over the stance leg: highest at mid-stance (the leg at 95 % of its
+        // length), lowest while both feet are down, low enough there for the legs to reach
+        // footsteps half a stance ahead and behind.
+        let legs = self.thigh_m + self.shank_m;
+        let ankle_z = self.hip_height_m - legs;
+        let leg = 0.95 * legs;
+        let reach = 0.5 * STANCE_FRACTION * GAIT_PERIOD_S * WALK_SPEED_M_S + 0.04;
+        let high = ankle_z + leg;
+        let low = ankle_z + (leg * leg - reach * reach).sqrt();
+        let (mean_z, bob) = (0.5 * (high + low), 0.5 * (high - low));
+        let drop = self.hip_height_m - mean_z;
+        let vault = (2.0 * TAU * (t_s / GAIT_PERIOD_S - 0.5 * STANCE_FRACTION)).cos();
+        let a = amplitude;
+        let hips_q = yaw(heading + a * deg(6.0) * phase.sin())
+            * roll(a * deg(3.0) * phase.cos())
+            * pitch(a * deg(4.0));
+        // The drop grows with a² so that the knees start bending smoothly from straight.
+        let root = path + DVec3::Z * (self.hip_height_m - a * a * drop + a * bob * vault);
+        set(BoneId::HIPS, hips_q);
+        let forward = {
+            let f = hips_q * DVec3::X;
+            DVec3::new(f.x, f.y, 0.0).normalize()
+        };
+        for (side, (up_leg, leg, foot)) in [
+            (BoneId::RIGHT_UP_LEG, BoneId::RIGHT_LEG, BoneId::RIGHT_FOOT),
+            (BoneId::LEFT_UP_LEG, BoneId::LEFT_LEG, BoneId::LEFT_FOOT),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let (ankle, foot_heading) = self.ankle(side, t_s, ankle_z, a * SWING_LIFT_M);
+            let hip_joint = root + hips_q * self.hip_joints_m[side];
+            let (thigh, shank) = self.leg_ik(hip_joint, ankle, forward);
+            set(up_leg, hips_q.inverse() * thigh);
+            set(leg, thigh.inverse() * shank);
+            // The foot stays flat, turned to its footstep's heading.
+            set(foot, shank.inverse() * yaw(foot_heading));
         }
         set(
             BoneId::SPINE,
@@ -129,6 +237,11 @@ impl ProceduralMotion {
                 set(id(k), roll(-side * curl * 0.6));
             }
         }
+        // The upper body and arms come in with the amplitude; hips and legs (Table 1's ids 0 to 6)
+        // already do.
+        for r in &mut q[BoneId::LEFT_FOOT.index() + 1..] {
+            *r = DQuat::IDENTITY.slerp(*r, a);
+        }
         Pose {
             root_position_m: root,
             local_rotations: q,
@@ -138,21 +251,6 @@ impl ProceduralMotion {
 
 impl Motion for ProceduralMotion {
     fn pose(&self, t_s: f64) -> Pose {
-        if self.hold_s <= 0.0 {
-            return self.walk(t_s);
-        }
-        let walk = self.walk((t_s - self.hold_s).max(0.0));
-        let rest_root = DVec3::new(0.0, -CIRCLE_RADIUS_M, self.hip_height_m);
-        // Smoothstep from the rest pose into the walk: continuous in value and rate.
-        let x = ((t_s - self.hold_s) / BLEND_S).clamp(0.0, 1.0);
-        let w = x * x * (3.0 - 2.0 * x);
-        let mut local_rotations = walk.local_rotations;
-        for q in &mut local_rotations {
-            *q = DQuat::IDENTITY.slerp(*q, w);
-        }
-        Pose {
-            root_position_m: rest_root.lerp(walk.root_position_m, w),
-            local_rotations,
-        }
+        self.walk(t_s)
     }
 }

@@ -120,3 +120,28 @@ fn accelerometer_holds_gravity_and_motion() {
         );
     }
 }
+
+#[test]
+fn a_stance_foot_stays_planted() {
+    let dims = BodyDimensions::default();
+    // The ankle's height above the floor when the foot is down.
+    let ankle_z = dims.offset(BoneId::HIPS).z
+        - dims.segment_length(BoneId::RIGHT_LEG)
+        - dims.segment_length(BoneId::RIGHT_FOOT);
+    let mut planted = 0;
+    for frame in frames(1320) {
+        for foot in [BoneId::RIGHT_FOOT, BoneId::LEFT_FOOT] {
+            let part = frame.part(foot);
+            if part.position_m.z < ankle_z + 1e-6 {
+                planted += 1;
+                let v = Vec3::from(part.velocity_m_s);
+                // A stance foot is still; the bound leaves room for the first instants of a
+                // swing, which rises 1 µm while it moves 3 mm/s (a sliding foot moves at walking
+                // speed).
+                assert!(v.length() < 5e-3, "{foot} moves at {v} m/s while down");
+            }
+        }
+    }
+    // Each foot is down for 55 % of the gait cycle.
+    assert!(planted > 1320, "only {planted} foot-frames down");
+}

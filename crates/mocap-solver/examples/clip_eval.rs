@@ -7,7 +7,7 @@
 //! cargo run --release -p mocap-solver --example clip_eval -- --clips ../shared/data/motion/*.bvh
 //!     [--seed N] [--noise none|low|default|high] [--inertial-tolerance M_S2]
 //! ```
-//! `--inertial-tolerance` sets `ContactConfig::inertial_tolerance_m_s2` (default 0, off).
+//! `--inertial-tolerance` sets `ContactConfig::inertial_tolerance_m_s2` (default 4; 0 = off).
 //! Exits 2 when a clip is missing or unreadable.
 
 use std::path::PathBuf;
@@ -34,7 +34,7 @@ fn parse_args() -> Result<Args, String> {
     let mut clips = Vec::new();
     let mut seed = 1;
     let mut noise = NoiseLevel::None;
-    let mut inertial_tolerance_m_s2 = 0.0;
+    let mut inertial_tolerance_m_s2 = ContactConfig::default().inertial_tolerance_m_s2;
     let mut args = std::env::args().skip(1);
     let mut in_clips = false;
     while let Some(a) = args.next() {

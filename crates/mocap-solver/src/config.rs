@@ -160,8 +160,7 @@ pub struct ContactConfig {
     /// While no supporting foot's module is stationary, how fast the feet may change the
     /// root's velocity beyond what the hips module's acceleration says, m/s²: a larger departure
     /// of the feet's proposed shift from the inertial prediction is taken only up to this bound.
-    /// A stationary supporting foot is always followed exactly. 0 (the default) = no bound; 4 is
-    /// the value evaluated in docs/accuracy.md.
+    /// A stationary supporting foot is always followed exactly. Default 4; 0 = no bound.
     pub inertial_tolerance_m_s2: f32,
 }
 
@@ -173,7 +172,7 @@ impl Default for ContactConfig {
             height_tolerance_m: 0.03,
             pivot_speed_tolerance_m_s: 0.24,
             pivot_height_tolerance_m: 0.01,
-            inertial_tolerance_m_s2: 0.0,
+            inertial_tolerance_m_s2: 4.0,
         }
     }
 }

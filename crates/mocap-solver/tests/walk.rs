@@ -7,7 +7,7 @@ use std::f64::consts::{PI, TAU};
 use common::{empty_parts, frame, frames_in, random_mountings};
 use glam::{DQuat, DVec3, Vec3};
 use mocap_core::{BodyDimensions, BoneId, DEFAULT_MODULE_LAYOUT};
-use mocap_sim::{Motion, Pose, VirtualSuit};
+use mocap_sim::{Motion, Pose, ProceduralMotion, VirtualSuit};
 use mocap_solver::{ContactConfig, Solver, SolverConfig};
 
 const HOLD_S: f64 = 2.0;
@@ -110,6 +110,52 @@ impl Motion for StraightWalk {
     }
 }
 
+/// How the solved root followed the truth over a run: the truth's path (m), the largest and the
+/// mean distance between them after removing their offset at the first calibrated frame (m).
+#[allow(clippy::struct_field_names, reason = "the unit is part of each name")]
+struct RootTrack {
+    path_m: f32,
+    worst_m: f32,
+    mean_m: f32,
+}
+
+/// Plays `seconds` of `suit` through a solver with `contact` and the default layout.
+fn track_root<M: Motion>(suit: &VirtualSuit<M>, seconds: f64, contact: ContactConfig) -> RootTrack {
+    let dims = BodyDimensions::default();
+    let config = SolverConfig {
+        contact,
+        ..SolverConfig::default()
+    };
+    let mut solver = Solver::new(dims, &DEFAULT_MODULE_LAYOUT, 120.0, config).unwrap();
+    let mut out = empty_parts();
+    let (mut offset, mut previous) = (None, None::<Vec3>);
+    let (mut path_m, mut worst_m, mut sum_m, mut n) = (0.0f32, 0.0f32, 0.0f32, 0u32);
+    for k in 0..frames_in(seconds) {
+        let f = frame(suit, k);
+        if !solver.solve(&f.modules, &mut out).unwrap().is_calibrated() {
+            continue;
+        }
+        let truth = Vec3::from(f.parts[0].position_m);
+        let estimate = Vec3::from(out[0].position_m);
+        let offset = *offset.get_or_insert(estimate - truth);
+        let error_m = (estimate - truth - offset).length();
+        worst_m = worst_m.max(error_m);
+        sum_m += error_m;
+        n += 1;
+        if let Some(p) = previous {
+            path_m += (truth - p).length();
+        }
+        previous = Some(truth);
+    }
+    #[allow(clippy::cast_precision_loss, reason = "frame counts")]
+    let mean_m = sum_m / n.max(1) as f32;
+    RootTrack {
+        path_m,
+        worst_m,
+        mean_m,
+    }
+}
+
 /// Walks 20 s straight with `contact`; asserts the root error stays within 3 % of the path.
 fn assert_straight_walk_root_error_bounded(contact: ContactConfig) {
     let dims = BodyDimensions::default();
@@ -117,34 +163,13 @@ fn assert_straight_walk_root_error_bounded(contact: ContactConfig) {
     let duration_s = 20.0;
     let suit = VirtualSuit::new(
         StraightWalk::new(&dims, duration_s + 0.1),
-        dims.clone(),
+        dims,
         layout.clone(),
         &random_mountings(layout.len(), 31),
     );
-    let config = SolverConfig {
-        contact,
-        ..SolverConfig::default()
-    };
-    let mut solver = Solver::new(dims, &layout, 120.0, config).unwrap();
-    let mut out = empty_parts();
-    let mut offset = None;
-    let mut path_m = 0.0f32;
-    let mut previous: Option<Vec3> = None;
-    let mut worst_m = 0.0f32;
-    for k in 0..frames_in(duration_s) {
-        let f = frame(&suit, k);
-        if !solver.solve(&f.modules, &mut out).unwrap().is_calibrated() {
-            continue;
-        }
-        let truth = Vec3::from(f.parts[0].position_m);
-        let estimate = Vec3::from(out[0].position_m);
-        let offset = *offset.get_or_insert(estimate - truth);
-        worst_m = worst_m.max((estimate - truth - offset).length());
-        if let Some(p) = previous {
-            path_m += (truth - p).length();
-        }
-        previous = Some(truth);
-    }
+    let RootTrack {
+        path_m, worst_m, ..
+    } = track_root(&suit, duration_s, contact);
     assert!(path_m > 8.0, "walked only {path_m} m");
     assert!(
         worst_m < 0.03 * path_m,
@@ -152,18 +177,38 @@ fn assert_straight_walk_root_error_bounded(contact: ContactConfig) {
     );
 }
 
+/// With the defaults, inertial bound included: the bound never acts while a planted foot's module
+/// is stationary, so even this walk's hips accelerometer, which aliases the walk's abrupt changes
+/// of velocity into an 8 m/s² mean, does not move the root.
 #[test]
 fn straight_walk_root_error_stays_bounded() {
     assert_straight_walk_root_error_bounded(ContactConfig::default());
 }
 
-/// The bound never acts while a planted foot's module is stationary, so even this walk's hips
-/// accelerometer, which aliases the walk's abrupt changes of velocity into an 8 m/s² mean, does
-/// not move the root.
 #[test]
-fn straight_walk_with_the_inertial_bound_stays_bounded() {
+fn straight_walk_without_the_inertial_bound_stays_bounded() {
     assert_straight_walk_root_error_bounded(ContactConfig {
-        inertial_tolerance_m_s2: 4.0,
+        inertial_tolerance_m_s2: 0.0,
         ..ContactConfig::default()
     });
+}
+
+/// The built-in walk of `mocapd --simulate` (a circle, planted feet): the root follows it to
+/// within 1 % of its path on average, the blend out of the calibration hold included.
+#[test]
+fn the_built_in_walk_is_followed() {
+    let dims = BodyDimensions::default();
+    let layout = DEFAULT_MODULE_LAYOUT.to_vec();
+    let suit = VirtualSuit::new(
+        ProceduralMotion::new(&dims).with_hold(3.0),
+        dims,
+        layout.clone(),
+        &random_mountings(layout.len(), 7),
+    );
+    let RootTrack { path_m, mean_m, .. } = track_root(&suit, 23.0, ContactConfig::default());
+    assert!(path_m > 15.0, "walked only {path_m} m");
+    assert!(
+        mean_m < 0.01 * path_m,
+        "mean root error {mean_m} m over {path_m} m"
+    );
 }
