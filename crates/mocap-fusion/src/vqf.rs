@@ -154,10 +154,15 @@ impl Default for VqfParams {
 }
 
 impl VqfParams {
+    /// Whether the scale error is estimated (it needs the motion bias updates).
+    fn scale_estimated(&self) -> bool {
+        self.gyro_scale_estimation && self.motion_bias_estimation
+    }
+
     /// Initial variance of the scale-error estimate; zero (the scale stays 0) when it is not
     /// estimated.
     fn scale_prior_variance(&self) -> f32 {
-        if self.gyro_scale_estimation && self.motion_bias_estimation {
+        if self.scale_estimated() {
             (self.scale_sigma_init_pct * 0.01).powi(2)
         } else {
             0.0
@@ -698,11 +703,6 @@ impl Vqf {
         self.scale.into()
     }
 
-    /// Whether the scale error is estimated (it then has a non-zero prior).
-    fn scale_estimated(&self) -> bool {
-        self.params.gyro_scale_estimation && self.params.motion_bias_estimation
-    }
-
     /// Heading offset between the 6D and the 9D earth frame, rad.
     #[must_use]
     pub fn heading_offset_rad(&self) -> f32 {
@@ -868,7 +868,7 @@ impl Vqf {
         self.bias_p.x_axis.x += q;
         self.bias_p.y_axis.y += q;
         self.bias_p.z_axis.z += q;
-        let estimate_scale = self.scale_estimated();
+        let estimate_scale = self.params.scale_estimated();
         if estimate_scale {
             let q_s = self.c.scale_q_per_s * a.time_s;
             self.scale_p.x_axis.x += q_s;
@@ -1064,7 +1064,7 @@ impl OrientationFilter for Vqf {
         // Strapdown integration of the bias-corrected rate (right-multiplied: body rates).
         // The gyroscope reads (1 + s)·ω + b: at rest (g = b) the rate is exactly zero.
         let omega = (gyro - self.bias) * self.rate_factor;
-        if self.scale_estimated() {
+        if self.params.scale_estimated() {
             let r = Mat3A::from_quat(self.q_gyr);
             let a = &mut self.accum;
             a.scale_sum +=

@@ -53,6 +53,11 @@ fn deg(d: f64) -> f64 {
     d.to_radians()
 }
 
+/// The C² smootherstep on [0, 1]: value, rate and acceleration continuous at both ends.
+fn smootherstep(x: f64) -> f64 {
+    x * x * x * (x * (6.0 * x - 15.0) + 10.0)
+}
+
 impl ProceduralMotion {
     /// The motion for an avatar of these dimensions (the hips bob around their rest height,
     /// slightly lowered by the bent knees).
@@ -87,8 +92,8 @@ impl ProceduralMotion {
         if x >= 1.0 {
             return (1.0, WALK_SPEED_M_S * BLEND_S * (x - 0.5));
         }
-        // The C² smootherstep and its integral.
-        let a = x * x * x * (x * (6.0 * x - 15.0) + 10.0);
+        // The smootherstep and its integral.
+        let a = smootherstep(x);
         let integral = x * x * x * x * (x * (x - 3.0) + 2.5);
         (a, WALK_SPEED_M_S * BLEND_S * integral)
     }
@@ -130,7 +135,7 @@ impl ProceduralMotion {
         }
         // Swing: a C² ease between the footsteps, the lift a C² bump.
         let x = (u - STANCE_FRACTION) / (1.0 - STANCE_FRACTION);
-        let ease = x * x * x * (x * (6.0 * x - 15.0) + 10.0);
+        let ease = smootherstep(x);
         let (from, to) = (step(k), step(k + 1.0));
         let (p, heading) = place(from + (to - from) * ease);
         (p + DVec3::Z * lift_m * (PI * x).sin().powi(3), heading)

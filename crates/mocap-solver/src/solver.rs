@@ -511,11 +511,12 @@ impl Solver {
                 .map(|f| proposal[f])
                 .sum::<glam::Vec2>()
                 / count;
-            // The optional inertial bound: with no stationary foot under the body (a push-off,
-            // a turn on the toes) the proposal may come from a foot that slides or pivots about
-            // a point off its sole, so it may change the root's velocity only as fast as the
-            // tolerance allows beyond the hips module's own acceleration. A stationary foot is
-            // followed exactly, so the shifts still telescope whenever one is down.
+            // The inertial bound (0 switches it off): with no stationary foot under the body
+            // (a push-off, a turn on the toes) the proposal may come from a foot that slides or
+            // pivots about a point off its sole, so it may change the root's velocity only as
+            // fast as the tolerance allows beyond the hips module's own acceleration. A
+            // stationary foot is followed exactly, so the shifts still telescope whenever one is
+            // down.
             let anchored = (0..2).any(|f| support[f] && self.foot_still[f]);
             let bound = c.inertial_tolerance_m_s2 * dt_s * dt_s;
             let departure = shift - predicted;

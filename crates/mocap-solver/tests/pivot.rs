@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{empty_parts, frame, random_mountings};
+use common::{empty_parts, frame, random_mountings, smoothstep};
 use glam::{DQuat, DVec3, Vec3};
 use mocap_core::{BodyDimensions, BoneId, DEFAULT_MODULE_LAYOUT};
 use mocap_sim::{Motion, Pose, VirtualSuit};
@@ -13,11 +13,6 @@ const HOLD_S: f64 = 2.0;
 const LIFT_S: f64 = 0.5;
 const TURN_S: f64 = 2.0;
 const TURN_RAD: f64 = 1.5;
-
-fn smoothstep(x: f64) -> f64 {
-    let s = x.clamp(0.0, 1.0);
-    s * s * (3.0 - 2.0 * s)
-}
 
 /// Stands, lifts the left foot well clear of the floor, then turns the whole body on the flat
 /// right foot about a vertical axis through the right heel.

@@ -6,7 +6,7 @@
 
 mod common;
 
-use common::{RATE_HZ, empty_parts, frame, frames_in, random_mountings};
+use common::{RATE_HZ, empty_parts, frame, frames_in, random_mountings, smoothstep};
 use glam::{DQuat, DVec3, Vec2, Vec3};
 use mocap_core::{BodyDimensions, BoneId, DEFAULT_MODULE_LAYOUT};
 use mocap_sim::{Motion, Pose, VirtualSuit};
@@ -33,19 +33,14 @@ struct SlidingTurn {
     hip_z_m: f64,
 }
 
-fn smooth(x: f64) -> f64 {
-    let s = x.clamp(0.0, 1.0);
-    s * s * (3.0 - 2.0 * s)
-}
-
 impl Motion for SlidingTurn {
     fn pose(&self, t_s: f64) -> Pose {
         let mut r = [DQuat::IDENTITY; BoneId::COUNT];
-        let lift = smooth((t_s - HOLD_S) / LIFT_S);
+        let lift = smoothstep((t_s - HOLD_S) / LIFT_S);
         r[BoneId::RIGHT_UP_LEG.index()] = DQuat::from_rotation_y(-0.6 * lift);
         r[BoneId::RIGHT_LEG.index()] = DQuat::from_rotation_y(1.4 * lift);
         let abduct = DQuat::from_rotation_x(ABDUCTION_RAD * lift);
-        let yaw = TURN_RAD * smooth((t_s - TURN_START_S) / TURN_S);
+        let yaw = TURN_RAD * smoothstep((t_s - TURN_START_S) / TURN_S);
         r[BoneId::LEFT_UP_LEG.index()] = DQuat::from_rotation_z(yaw) * abduct;
         // The foot stays flat on the floor.
         r[BoneId::LEFT_FOOT.index()] = abduct.inverse();

@@ -62,6 +62,12 @@ pub(crate) fn random_mountings(n: usize, seed: u64) -> Vec<Quat> {
     (0..n).map(|_| rng.rotation()).collect()
 }
 
+/// 0 before 0, 1 after 1, the cubic smoothstep in between.
+pub(crate) fn smoothstep(x: f64) -> f64 {
+    let s = x.clamp(0.0, 1.0);
+    s * s * (3.0 - 2.0 * s)
+}
+
 /// Frames in `duration_s` at [`RATE_HZ`].
 pub(crate) fn frames_in(duration_s: f64) -> u64 {
     #[allow(
