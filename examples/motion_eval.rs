@@ -8,9 +8,12 @@
 //! ```text
 //! cargo run --release --example motion_eval -- --clips ../shared/data/motion/*.bvh
 //!     [--noise none|low|default|high] [--seed N] [--hold SECONDS] [--inertial-tolerance M_S2]
+//!     [--pivot-accel-tolerance M_S2]
 //! ```
 //!
-//! `--inertial-tolerance` sets the avatar's `root_inertial_tolerance_m_s2` (default 4; 0 = off).
+//! `--inertial-tolerance` sets the avatar's `root_inertial_tolerance_m_s2` (default 4) and
+//! `--pivot-accel-tolerance` its `foot_pivot_accel_tolerance_m_s2` (default 2); 0 turns either
+//! off.
 //!
 //! Frames are matched by frame id: the daemon numbers frames from the hub's counter (gaps
 //! included), so a frame's hub tick is its id plus the tick of the first sample the port took,
@@ -37,9 +40,21 @@ struct Args {
     noise: NoiseLevel,
     hold_s: f64,
     inertial_tolerance_m_s2: f32,
+    pivot_accel_tolerance_m_s2: f32,
 }
 
-const USAGE: &str = "usage: motion_eval --clips CLIP.bvh... [--noise none|low|default|high] [--seed N] [--hold SECONDS] [--inertial-tolerance M_S2]";
+/// The foot-slide target per contact; contacts above it are listed.
+const SLIDE_TARGET_MM: f32 = 20.0;
+
+const USAGE: &str = "usage: motion_eval --clips CLIP.bvh... [--noise none|low|default|high] [--seed N] [--hold SECONDS] [--inertial-tolerance M_S2] [--pivot-accel-tolerance M_S2]";
+
+/// The value after a tolerance flag: m/s² in 0..=100.
+fn tolerance_m_s2(flag: &str, value: Option<String>) -> Result<f32, String> {
+    value
+        .and_then(|s| s.parse().ok())
+        .filter(|t: &f32| (0.0..=100.0).contains(t))
+        .ok_or_else(|| format!("{flag} needs m/s² in 0..=100 (0: off)"))
+}
 
 fn parse_args() -> Result<Args, String> {
     let mut args = Args {
@@ -48,6 +63,8 @@ fn parse_args() -> Result<Args, String> {
         noise: NoiseLevel::Default,
         hold_s: 3.0,
         inertial_tolerance_m_s2: mocap_solver::ContactConfig::default().inertial_tolerance_m_s2,
+        pivot_accel_tolerance_m_s2: mocap_solver::ContactConfig::default()
+            .pivot_accel_tolerance_m_s2,
     };
     let mut it = std::env::args().skip(1);
     let mut in_clips = false;
@@ -78,11 +95,11 @@ fn parse_args() -> Result<Args, String> {
             }
             "--inertial-tolerance" => {
                 in_clips = false;
-                args.inertial_tolerance_m_s2 = it
-                    .next()
-                    .and_then(|s| s.parse().ok())
-                    .filter(|t: &f32| (0.0..=100.0).contains(t))
-                    .ok_or("--inertial-tolerance needs m/s² in 0..=100 (0: off)")?;
+                args.inertial_tolerance_m_s2 = tolerance_m_s2(&a, it.next())?;
+            }
+            "--pivot-accel-tolerance" => {
+                in_clips = false;
+                args.pivot_accel_tolerance_m_s2 = tolerance_m_s2(&a, it.next())?;
             }
             _ if in_clips => args.clips.push(PathBuf::from(a)),
             other => return Err(format!("unexpected argument {other:?}\n{USAGE}")),
@@ -135,18 +152,16 @@ struct Run {
     calibrated: bool,
 }
 
-fn daemon_config(
-    clip: &Path,
-    link: &Path,
-    rate_hz: f32,
-    inertial_tolerance_m_s2: f32,
-) -> anyhow::Result<Config> {
+fn daemon_config(clip: &Path, link: &Path, rate_hz: f32, args: &Args) -> anyhow::Result<Config> {
     let text = format!(
         "[[avatar]]\nid = 0\nrate_hz = {rate_hz}\nskeleton_bvh = {clip:?}\n\
-         root_inertial_tolerance_m_s2 = {inertial_tolerance_m_s2:?}\n\n\
+         root_inertial_tolerance_m_s2 = {inertial:?}\n\
+         foot_pivot_accel_tolerance_m_s2 = {pivot:?}\n\n\
          [[source]]\nkind = \"serial\"\npath = {link:?}\navatar = 0\n",
         clip = clip.display().to_string(),
         link = link.display().to_string(),
+        inertial = args.inertial_tolerance_m_s2,
+        pivot = args.pivot_accel_tolerance_m_s2,
     );
     Config::from_toml(&text, "motion_eval").context("daemon config")
 }
@@ -175,12 +190,7 @@ async fn evaluate(clip: &Path, args: &Args) -> anyhow::Result<Run> {
         .await
         .context("gRPC listener")?;
     let address = listener.local_addr().context("listener address")?;
-    let daemon = Daemon::new(daemon_config(
-        clip,
-        &link,
-        rate_hz,
-        args.inertial_tolerance_m_s2,
-    )?);
+    let daemon = Daemon::new(daemon_config(clip, &link, rate_hz, args)?);
     let (stop_daemon, stopped) = tokio::sync::oneshot::channel::<()>();
     let daemon_task = tokio::spawn(daemon.run(listener, async {
         let _ = stopped.await;
@@ -398,6 +408,9 @@ fn main() -> ExitCode {
                     run.score.planted_slide_mean_mm,
                     run.score.planted_slide_max_mm,
                 );
+                for line in run.score.contacts_over(SLIDE_TARGET_MM) {
+                    eprintln!("{name}: over {SLIDE_TARGET_MM} mm: {line}");
+                }
             }
             Err(e) => {
                 eprintln!("motion_eval: {name}: {e:#}");

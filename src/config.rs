@@ -267,6 +267,11 @@ pub struct AvatarConfig {
     /// "Inertial bound"); default 4, 0 takes the feet's proposal as it is.
     #[serde(default = "default_inertial_tolerance")]
     pub root_inertial_tolerance_m_s2: f32,
+    /// Root translation: the acceleration scale with which a stationary supporting foot's
+    /// accelerometer takes part in choosing the point it turns about, m/s² (docs/solver.md,
+    /// "Pivot"); default 2, 0 leaves the accelerometer out.
+    #[serde(default = "default_pivot_accel_tolerance")]
+    pub foot_pivot_accel_tolerance_m_s2: f32,
 }
 
 /// Automatic calibration of an avatar.
@@ -369,6 +374,9 @@ fn default_true() -> bool {
 fn default_inertial_tolerance() -> f32 {
     ContactConfig::default().inertial_tolerance_m_s2
 }
+fn default_pivot_accel_tolerance() -> f32 {
+    ContactConfig::default().pivot_accel_tolerance_m_s2
+}
 
 fn default_auto_calibrate() -> AutoCalibrate {
     AutoCalibrate::NPose
@@ -466,6 +474,7 @@ impl Config {
                 skeleton_map: None,
                 segments: BTreeMap::new(),
                 root_inertial_tolerance_m_s2: default_inertial_tolerance(),
+                foot_pivot_accel_tolerance_m_s2: default_pivot_accel_tolerance(),
             }],
             sources: vec![SourceConfig::Simulated {
                 avatar: 0,
@@ -522,13 +531,23 @@ impl Config {
                     "allowed: 0.5..=2.5 m",
                 ));
             }
-            let tolerance = avatar.root_inertial_tolerance_m_s2;
-            if !(0.0..=100.0).contains(&tolerance) {
-                return Err(invalid(
-                    format!("avatar[{i}].root_inertial_tolerance_m_s2"),
-                    tolerance,
-                    "allowed: 0..=100 m/s² (0: off)",
-                ));
+            for (key, tolerance) in [
+                (
+                    "root_inertial_tolerance_m_s2",
+                    avatar.root_inertial_tolerance_m_s2,
+                ),
+                (
+                    "foot_pivot_accel_tolerance_m_s2",
+                    avatar.foot_pivot_accel_tolerance_m_s2,
+                ),
+            ] {
+                if !(0.0..=100.0).contains(&tolerance) {
+                    return Err(invalid(
+                        format!("avatar[{i}].{key}"),
+                        tolerance,
+                        "allowed: 0..=100 m/s² (0: off)",
+                    ));
+                }
             }
             avatar.module_layout(i)?;
             avatar.dimensions(i)?;

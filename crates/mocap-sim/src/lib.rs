@@ -40,5 +40,5 @@ pub use bvh::{
 pub use hub::{HubOptions, VirtualHub};
 pub use motion::{Motion, Pose, ProceduralMotion};
 pub use noise::{NoiseLevel, SensorNoise};
-pub use score::{ContactCriteria, MotionScore, Scorer, percentile};
+pub use score::{ContactCriteria, ContactScore, MotionScore, Scorer, percentile};
 pub use suit::{VirtualSuit, default_mountings, random_mountings};

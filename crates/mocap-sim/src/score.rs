@@ -67,6 +67,25 @@ pub struct MotionScore {
     pub planted_slide_mean_mm: f32,
     /// Its largest contact, mm.
     pub planted_slide_max_mm: f32,
+    /// Every scored contact, in the order they ended.
+    pub contact_list: Vec<ContactScore>,
+}
+
+/// The figures of one contact of the motion.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactScore {
+    /// The foot.
+    pub foot: BoneId,
+    /// Its first frame, counted from the first frame offered (0-based).
+    pub first_frame: usize,
+    /// Its length in frames.
+    pub frames: usize,
+    /// Its slide (departure from the truth's own displacement), mm.
+    pub slide_mm: f32,
+    /// How far the true ankle moves during it, mm.
+    pub truth_travel_mm: f32,
+    /// How far the solved ankle moves during it, mm.
+    pub solved_travel_mm: f32,
 }
 
 /// One foot's open contact.
@@ -114,10 +133,7 @@ pub struct Scorer {
     previous_truth: Option<[Vec3; 3]>,
     path_m: f32,
     contacts: [Contact; 2],
-    slides_mm: Vec<f32>,
-    truth_slides_mm: Vec<f32>,
-    planted_slides_mm: Vec<f32>,
-    slide_max_at: Option<(BoneId, usize, usize)>,
+    contact_list: Vec<ContactScore>,
 }
 
 fn position(p: &BodyPartState) -> Vec3 {
@@ -166,10 +182,7 @@ impl Scorer {
             previous_truth: None,
             path_m: 0.0,
             contacts: [Contact::default(); 2],
-            slides_mm: Vec::new(),
-            truth_slides_mm: Vec::new(),
-            planted_slides_mm: Vec::new(),
-            slide_max_at: None,
+            contact_list: Vec::new(),
         }
     }
 
@@ -239,12 +252,14 @@ impl Scorer {
         let c = std::mem::take(&mut self.contacts[foot]);
         let long_enough = c.frames as f32 >= self.criteria.min_duration_s * self.rate_hz;
         if long_enough && c.start.is_some() {
-            if self.slides_mm.iter().all(|&m| c.slide_mm > m) {
-                self.slide_max_at = Some((FEET[foot], c.first_frame, c.frames));
-            }
-            self.slides_mm.push(c.slide_mm);
-            self.truth_slides_mm.push(c.truth_slide_mm);
-            self.planted_slides_mm.push(c.planted_slide_mm);
+            self.contact_list.push(ContactScore {
+                foot: FEET[foot],
+                first_frame: c.first_frame,
+                frames: c.frames,
+                slide_mm: c.slide_mm,
+                truth_travel_mm: c.truth_slide_mm,
+                solved_travel_mm: c.planted_slide_mm,
+            });
         }
     }
 
@@ -254,6 +269,23 @@ impl Scorer {
         self.close_contact(0);
         self.close_contact(1);
         let path = self.path_m.max(1e-6);
+        let contact_list = std::mem::take(&mut self.contact_list);
+        let contacts = &contact_list;
+        let of = |f: fn(&ContactScore) -> f32| contacts.iter().map(f).collect::<Vec<f32>>();
+        let (slides_mm, truth_mm, solved_mm) = (
+            of(|c| c.slide_mm),
+            of(|c| c.truth_travel_mm),
+            of(|c| c.solved_travel_mm),
+        );
+        let max = |v: &[f32]| v.iter().copied().fold(0.0, f32::max);
+        // The first contact with the largest slide.
+        let slide_max_at = contacts
+            .iter()
+            .fold(None::<&ContactScore>, |best, c| match best {
+                Some(b) if b.slide_mm >= c.slide_mm => Some(b),
+                _ => Some(c),
+            })
+            .map(|c| (c.foot, c.first_frame, c.frames));
         let solved_frames = self.root_m.len();
         #[allow(
             clippy::cast_possible_truncation,
@@ -276,13 +308,14 @@ impl Scorer {
             root_mean_pct: 100.0 * mean(&self.root_m) / path,
             root_end_pct: 100.0 * self.root_m.last().copied().unwrap_or(0.0) / path,
             path_m: self.path_m,
-            slide_mean_mm: mean(&self.slides_mm),
-            slide_max_mm: self.slides_mm.iter().copied().fold(0.0, f32::max),
-            slide_max_at: self.slide_max_at,
-            contacts: self.slides_mm.len(),
-            truth_slide_mean_mm: mean(&self.truth_slides_mm),
-            planted_slide_mean_mm: mean(&self.planted_slides_mm),
-            planted_slide_max_mm: self.planted_slides_mm.iter().copied().fold(0.0, f32::max),
+            slide_mean_mm: mean(&slides_mm),
+            slide_max_mm: max(&slides_mm),
+            slide_max_at,
+            contacts: contacts.len(),
+            truth_slide_mean_mm: mean(&truth_mm),
+            planted_slide_mean_mm: mean(&solved_mm),
+            planted_slide_max_mm: max(&solved_mm),
+            contact_list,
         }
     }
 }
@@ -290,6 +323,26 @@ impl Scorer {
 impl MotionScore {
     /// The header of [`MotionScore::table_row`]'s Markdown table.
     pub const TABLE_HEADER: &'static str = "| clip | frames (solved) | orientation mean / p95 (°) | joints mean / p95 (mm) | root mean / end (% of path) | path (m) | foot slide per contact mean / max (mm) | contacts |\n|---|---|---|---|---|---|---|---|";
+
+    /// The contacts whose slide exceeds `limit_mm`, one line each: the foot, its frames, its
+    /// slide, and how far the true and the solved ankle moved during it.
+    pub fn contacts_over(&self, limit_mm: f32) -> impl Iterator<Item = String> + '_ {
+        self.contact_list
+            .iter()
+            .filter(move |c| c.slide_mm > limit_mm)
+            .map(|c| {
+                format!(
+                    "{} frames {}..{}: slide {:.1} mm; the true ankle moves {:.1} mm, the solved \
+                     one {:.1} mm",
+                    c.foot.name(),
+                    c.first_frame,
+                    c.first_frame + c.frames,
+                    c.slide_mm,
+                    c.truth_travel_mm,
+                    c.solved_travel_mm
+                )
+            })
+    }
 
     /// One Markdown table row of these figures, named `name`.
     #[must_use]

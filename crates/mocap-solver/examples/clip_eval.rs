@@ -6,8 +6,11 @@
 //! ```text
 //! cargo run --release -p mocap-solver --example clip_eval -- --clips ../shared/data/motion/*.bvh
 //!     [--seed N] [--noise none|low|default|high] [--inertial-tolerance M_S2]
+//!     [--pivot-accel-tolerance M_S2]
 //! ```
-//! `--inertial-tolerance` sets `ContactConfig::inertial_tolerance_m_s2` (default 4; 0 = off).
+//! `--inertial-tolerance` sets `ContactConfig::inertial_tolerance_m_s2` (default 4) and
+//! `--pivot-accel-tolerance` `ContactConfig::pivot_accel_tolerance_m_s2` (default 2); 0 turns
+//! either off.
 //! Exits 2 when a clip is missing or unreadable.
 
 use std::path::PathBuf;
@@ -23,11 +26,23 @@ use mocap_sim::{
 };
 use mocap_solver::{ContactConfig, Solver, SolverConfig};
 
+/// The foot-slide target per contact; contacts above it are listed.
+const SLIDE_TARGET_MM: f32 = 20.0;
+
 struct Args {
     clips: Vec<PathBuf>,
     seed: u64,
     noise: NoiseLevel,
     inertial_tolerance_m_s2: f32,
+    pivot_accel_tolerance_m_s2: f32,
+}
+
+/// The value after a tolerance flag: m/s² in 0..=100.
+fn tolerance_m_s2(flag: &str, value: Option<String>) -> Result<f32, String> {
+    value
+        .and_then(|s| s.parse().ok())
+        .filter(|t: &f32| (0.0..=100.0).contains(t))
+        .ok_or_else(|| format!("{flag} needs m/s² in 0..=100 (0: off)"))
 }
 
 fn parse_args() -> Result<Args, String> {
@@ -35,6 +50,7 @@ fn parse_args() -> Result<Args, String> {
     let mut seed = 1;
     let mut noise = NoiseLevel::None;
     let mut inertial_tolerance_m_s2 = ContactConfig::default().inertial_tolerance_m_s2;
+    let mut pivot_accel_tolerance_m_s2 = ContactConfig::default().pivot_accel_tolerance_m_s2;
     let mut args = std::env::args().skip(1);
     let mut in_clips = false;
     while let Some(a) = args.next() {
@@ -59,11 +75,11 @@ fn parse_args() -> Result<Args, String> {
             }
             "--inertial-tolerance" => {
                 in_clips = false;
-                inertial_tolerance_m_s2 = args
-                    .next()
-                    .and_then(|s| s.parse().ok())
-                    .filter(|t: &f32| (0.0..=100.0).contains(t))
-                    .ok_or("--inertial-tolerance needs m/s² in 0..=100 (0: off)")?;
+                inertial_tolerance_m_s2 = tolerance_m_s2(&a, args.next())?;
+            }
+            "--pivot-accel-tolerance" => {
+                in_clips = false;
+                pivot_accel_tolerance_m_s2 = tolerance_m_s2(&a, args.next())?;
             }
             _ if in_clips => clips.push(PathBuf::from(a)),
             other => return Err(format!("unexpected argument {other:?}")),
@@ -72,7 +88,7 @@ fn parse_args() -> Result<Args, String> {
     if clips.is_empty() {
         return Err(
             "usage: clip_eval --clips CLIP.bvh... [--seed N] [--noise LEVEL] \
-             [--inertial-tolerance M_S2]"
+             [--inertial-tolerance M_S2] [--pivot-accel-tolerance M_S2]"
                 .into(),
         );
     }
@@ -81,6 +97,7 @@ fn parse_args() -> Result<Args, String> {
         seed,
         noise,
         inertial_tolerance_m_s2,
+        pivot_accel_tolerance_m_s2,
     })
 }
 
@@ -146,6 +163,7 @@ fn evaluate(path: &PathBuf, args: &Args) -> Result<MotionScore, String> {
         SolverConfig {
             contact: ContactConfig {
                 inertial_tolerance_m_s2: args.inertial_tolerance_m_s2,
+                pivot_accel_tolerance_m_s2: args.pivot_accel_tolerance_m_s2,
                 ..ContactConfig::default()
             },
             ..SolverConfig::default()
@@ -217,6 +235,9 @@ fn main() -> ExitCode {
                     s.planted_slide_max_mm,
                     s.slide_max_at
                 );
+                for line in s.contacts_over(SLIDE_TARGET_MM) {
+                    eprintln!("{name}: over {SLIDE_TARGET_MM} mm: {line}");
+                }
             }
             Err(e) => {
                 eprintln!("clip_eval: {e}");

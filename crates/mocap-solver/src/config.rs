@@ -141,8 +141,10 @@ impl FootGeometry {
 
 /// Foot-contact detection: a foot supports the body when its module is stationary (specific
 /// force ≈ 1 g and a low angular rate) and its lowest point is near the lowest foot point; when
-/// no foot qualifies, the lowest foot does.
+/// no foot qualifies, the lowest foot does. Fields missing when deserialising take their
+/// defaults.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct ContactConfig {
     /// Largest angular rate of a supporting foot's module, rad/s.
     pub gyro_threshold_rad_s: f32,
@@ -157,6 +159,11 @@ pub struct ContactConfig {
     /// The height scale of the pivot choice: a sole point this far above the foot's lowest
     /// point costs as much as a departure of `pivot_speed_tolerance_m_s`, m.
     pub pivot_height_tolerance_m: f32,
+    /// The acceleration scale of the pivot choice while the foot's module is stationary: a
+    /// rigid turn about a sole point (or about the ankle) that misses the module's measured
+    /// acceleration by this much costs as much as a departure of `pivot_speed_tolerance_m_s`,
+    /// m/s². Default 2; 0 = the accelerometer takes no part.
+    pub pivot_accel_tolerance_m_s2: f32,
     /// While no supporting foot's module is stationary, how fast the feet may change the
     /// root's velocity beyond what the hips module's acceleration says, m/s²: a larger departure
     /// of the feet's proposed shift from the inertial prediction is taken only up to this bound.
@@ -172,6 +179,7 @@ impl Default for ContactConfig {
             height_tolerance_m: 0.03,
             pivot_speed_tolerance_m_s: 0.24,
             pivot_height_tolerance_m: 0.01,
+            pivot_accel_tolerance_m_s2: 2.0,
             inertial_tolerance_m_s2: 4.0,
         }
     }

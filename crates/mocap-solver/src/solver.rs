@@ -11,6 +11,9 @@ use crate::{
 const NO_SLOT: u8 = u8::MAX;
 const FEET: [BoneId; 2] = [BoneId::RIGHT_FOOT, BoneId::LEFT_FOOT];
 const STANDARD_GRAVITY_M_S2: f32 = 9.806_65;
+/// How far (as a fraction of the pivot choice's speed scale) the proposals of two supporting
+/// feet may part before only one of them is taken as planted.
+const PLANTED_AGREEMENT: f32 = 0.25;
 
 /// How a part's world orientation is found.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -48,12 +51,61 @@ fn chain_child(bone: BoneId) -> Option<BoneId> {
 #[derive(Debug, Clone, Copy, Default)]
 struct Root {
     position_m: Vec3,
-    /// Heel and toe points of each foot relative to the hips, last frame.
-    heel_rel: [Vec3; 2],
-    toe_rel: [Vec3; 2],
+    /// Each foot's points relative to the hips, last frame.
+    feet: [FootPoints; 2],
+    /// Each foot module's angular velocity in the world, last frame (if its sample was valid).
+    foot_omega_rad_s: [Option<Vec3>; 2],
     /// The root's horizontal velocity over the last frame, m/s.
     velocity_m_s: glam::Vec2,
     started: bool,
+}
+
+/// A foot's points relative to the hips, world axes.
+#[derive(Debug, Clone, Copy, Default)]
+struct FootPoints {
+    ankle: Vec3,
+    heel: Vec3,
+    /// The ball of the foot.
+    toe: Vec3,
+}
+
+impl FootPoints {
+    fn lowest_z(&self) -> f32 {
+        self.heel.z.min(self.toe.z)
+    }
+
+    fn turned(&self, turn: Quat) -> Self {
+        Self {
+            ankle: turn * self.ankle,
+            heel: turn * self.heel,
+            toe: turn * self.toe,
+        }
+    }
+}
+
+/// The weights of the pivot choice's cost (inverse squared scales) and the root's expected shift.
+#[derive(Debug, Clone, Copy)]
+struct PivotCost {
+    predicted: glam::Vec2,
+    speed: f32,
+    height: f32,
+    accel: f32,
+}
+
+/// A foot module's motion in the world (see [`Solver::foot_motion`]).
+#[derive(Debug, Clone, Copy)]
+struct FootMotion {
+    omega: Vec3,
+    alpha: Vec3,
+    accel: Vec3,
+}
+
+impl FootMotion {
+    /// The acceleration of a point `r` away from the pivot of a foot turning rigidly about a
+    /// fixed point: α × r + ω × (ω × r).
+    fn about_pivot(&self, r: Vec3) -> Vec3 {
+        self.alpha.cross(r) + self.omega.cross(self.omega.cross(r))
+    }
 }
 
 /// The skeleton solver of one avatar.
@@ -74,6 +126,9 @@ pub struct Solver {
     latest: Vec<Quat>,
     fresh: Vec<bool>,
     foot_still: [bool; 2],
+    // Each foot module's angular rate (rad/s) and specific force (g), module frame, in the
+    // latest frame, if valid.
+    foot_imu: [Option<(Vec3, Vec3)>; 2],
     // The hips module's specific force (module frame, g) in the latest frame, if valid.
     hips_accel_g: Option<Vec3>,
     stillness: Stillness,
@@ -157,6 +212,7 @@ impl Solver {
             latest: vec![Quat::IDENTITY; n],
             fresh: vec![false; n],
             foot_still: [false; 2],
+            foot_imu: [None; 2],
             hips_accel_g: None,
             stillness: Stillness::new(config.stillness, n),
             calibration: None,
@@ -217,6 +273,7 @@ impl Solver {
         self.fresh.iter_mut().for_each(|f| *f = false);
         let mut still = true;
         self.foot_still = [false; 2];
+        self.foot_imu = [None; 2];
         self.hips_accel_g = None;
         for s in samples {
             let slot = self.slot_of[s.bone.index()];
@@ -242,6 +299,9 @@ impl Solver {
                 let accel = Vec3::from(s.accel_g).length();
                 self.foot_still[f] =
                     gyro < c.gyro_threshold_rad_s && (accel - 1.0).abs() < c.accel_tolerance_g;
+                let (gyro, accel) = (Vec3::from(s.gyro_rad_s), Vec3::from(s.accel_g));
+                self.foot_imu[f] =
+                    Some((gyro, accel)).filter(|_| gyro.is_finite() && accel.is_finite());
             }
         }
         let complete = self.fresh.iter().all(|&f| f);
@@ -326,8 +386,8 @@ impl Solver {
         calibration.heading_rad += heading;
         // Keep the frame-to-frame state consistent with the turned world.
         for f in 0..2 {
-            self.root.heel_rel[f] = turn * self.root.heel_rel[f];
-            self.root.toe_rel[f] = turn * self.root.toe_rel[f];
+            self.root.feet[f] = self.root.feet[f].turned(turn);
+            self.root.foot_omega_rad_s[f] = self.root.foot_omega_rad_s[f].map(|w| turn * w);
         }
         self.root.velocity_m_s = (turn * self.root.velocity_m_s.extend(0.0)).truncate();
         if let Some(previous) = self.previous.as_mut() {
@@ -435,17 +495,96 @@ impl Solver {
         }
     }
 
+    /// The orientation in the world of the module on `bone`, if the layout has one.
+    fn world_from_module(&self, bone: BoneId) -> Option<Quat> {
+        let slot = self.slot_of[bone.index()];
+        (slot != NO_SLOT).then(|| {
+            let slot = usize::from(slot);
+            self.align[slot].0 * self.latest[slot]
+        })
+    }
+
     /// The hips' horizontal acceleration in the world from the hips module, m/s² (zero without
     /// one).
     fn hips_acceleration(&self) -> glam::Vec2 {
-        let slot = self.slot_of[BoneId::HIPS.index()];
-        match (self.hips_accel_g, slot) {
-            (Some(f), slot) if slot != NO_SLOT => {
-                let slot = usize::from(slot);
-                let world_from_module = self.align[slot].0 * self.latest[slot];
-                (world_from_module * f * STANDARD_GRAVITY_M_S2).truncate()
-            }
+        match (self.hips_accel_g, self.world_from_module(BoneId::HIPS)) {
+            (Some(f), Some(q)) => (q * f * STANDARD_GRAVITY_M_S2).truncate(),
             _ => glam::Vec2::ZERO,
+        }
+    }
+
+    /// Foot `f`'s module's angular velocity in the world this frame, rad/s.
+    fn foot_omega(&self, f: usize) -> Option<Vec3> {
+        let (gyro, _) = self.foot_imu[f]?;
+        Some(self.world_from_module(FEET[f])? * gyro)
+    }
+
+    /// Foot `f`'s module in the world this frame, its angular velocity being `omega`: angular
+    /// acceleration since the last frame (rad/s²) and acceleration with gravity removed (m/s²).
+    fn foot_motion(&self, f: usize, omega: Option<Vec3>, dt_s: f32) -> Option<FootMotion> {
+        let (_, accel) = self.foot_imu[f]?;
+        let q = self.world_from_module(FEET[f])?;
+        let omega = omega?;
+        let alpha = (omega - self.root.foot_omega_rad_s[f]?) / dt_s;
+        let accel = (q * accel - Vec3::Z) * STANDARD_GRAVITY_M_S2;
+        Some(FootMotion {
+            omega,
+            alpha,
+            accel,
+        })
+    }
+
+    /// The root shift foot `f` proposes, the foot's points now being `now` (see the comment in
+    /// [`Solver::solve_positions`]).
+    fn pivot_proposal(
+        &self,
+        f: usize,
+        now: &FootPoints,
+        cost: &PivotCost,
+        motion: Option<FootMotion>,
+    ) -> glam::Vec2 {
+        let last = &self.root.feet[f];
+        let at_heel = -(now.heel - last.heel).truncate();
+        let along = -(now.toe - last.toe).truncate() - at_heel;
+        let heel_height = now.heel.z - now.lowest_z();
+        let rise = now.toe.z - now.heel.z;
+        // The module is taken at the ankle: its horizontal acceleration under a rigid turn about
+        // the sole point s is e0 + s·e1 short of the measured one (the floor sets the height, so
+        // only the horizontal part counts).
+        let turning = motion
+            .filter(|_| cost.accel > 0.0 && self.foot_still[f])
+            .map(|m| {
+                let e0 = (m.accel - m.about_pivot(now.ankle - now.heel)).truncate();
+                let e1 = m.about_pivot(now.toe - now.heel).truncate();
+                (m, e0, e1)
+            });
+        // The cost is quadratic in the sole point s (0 heel, 1 ball): closed form.
+        let mut num =
+            cost.speed * along.dot(at_heel - cost.predicted) + cost.height * heel_height * rise;
+        let mut den = cost.speed * along.length_squared() + cost.height * rise * rise;
+        if let Some((_, e0, e1)) = turning {
+            num += cost.accel * e1.dot(e0);
+            den += cost.accel * e1.length_squared();
+        }
+        let s = if den > 1e-12 {
+            (-num / den).clamp(0.0, 1.0)
+        } else {
+            0.5
+        };
+        let on_sole = at_heel + s * along;
+        let Some((m, e0, e1)) = turning else {
+            return on_sole;
+        };
+        let at_ankle = -(now.ankle - last.ankle).truncate();
+        let sole_cost = cost.speed * (on_sole - cost.predicted).length_squared()
+            + cost.height * (heel_height + s * rise).powi(2)
+            + cost.accel * (e0 + s * e1).length_squared();
+        let ankle_cost = cost.speed * (at_ankle - cost.predicted).length_squared()
+            + cost.accel * m.accel.truncate().length_squared();
+        if ankle_cost < sole_cost {
+            at_ankle
+        } else {
+            on_sole
         }
     }
 
@@ -453,17 +592,21 @@ impl Solver {
     fn solve_positions(&mut self, dt_s: f32) {
         let relative =
             mocap_core::forward_kinematics(&self.dimensions, Vec3::ZERO, &self.orientations);
-        let mut heel = [Vec3::ZERO; 2];
-        let mut toe = [Vec3::ZERO; 2];
-        let mut lowest = [0.0f32; 2];
-        for (f, &foot) in FEET.iter().enumerate() {
-            let q = self.orientations[foot.index()];
-            let ankle = relative[foot.index()];
-            heel[f] = ankle + q * self.foot.heel();
-            toe[f] = ankle + q * self.foot.toe();
-            lowest[f] = heel[f].z.min(toe[f].z);
-        }
+        let feet = [0, 1].map(|f| {
+            let (q, ankle) = (
+                self.orientations[FEET[f].index()],
+                relative[FEET[f].index()],
+            );
+            FootPoints {
+                ankle,
+                heel: ankle + q * self.foot.heel(),
+                toe: ankle + q * self.foot.toe(),
+            }
+        });
+        let lowest = feet.map(|p| p.lowest_z());
         let floor_rel = lowest[0].min(lowest[1]);
+        let omega = [0, 1].map(|f| self.foot_omega(f));
+        let motion = [0, 1].map(|f| self.foot_motion(f, omega[f], dt_s));
         if self.root.started {
             let c = &self.config.contact;
             // A foot supports the body when its module is stationary (specific force ≈ 1 g, low
@@ -473,37 +616,43 @@ impl Solver {
             // Each supporting foot proposes the root shift that keeps one point of its sole
             // (heel to ball) fixed. Which point: the one whose proposal best continues the
             // root's motion (its last velocity plus the hips module's acceleration), traded
-            // against how far that point is above the foot's lowest point. A foot rolling
-            // over heel or ball pivots about its lowest point; a foot turning flat on the
-            // floor pivots about whichever point keeps the hips moving smoothly.
-            let predicted = (self.root.velocity_m_s + self.hips_acceleration() * dt_s) * dt_s;
+            // against how far that point is above the foot's lowest point and, while the foot's
+            // module is stationary, against how well a rigid turn about that point explains the
+            // module's accelerometer. A foot rolling over heel or ball pivots about its lowest
+            // point; a foot turning flat on the floor pivots about whichever point keeps the
+            // hips moving smoothly. A stationary foot whose accelerometer says it turns about
+            // the ankle (the leg holding the ankle while the foot rocks under it) keeps the
+            // ankle fixed instead, when that explains the motion better.
             let speed_scale = (c.pivot_speed_tolerance_m_s * dt_s).max(1e-6);
             let height_scale = c.pivot_height_tolerance_m.max(1e-4);
-            let (wv, wz) = (
-                1.0 / (speed_scale * speed_scale),
-                1.0 / (height_scale * height_scale),
-            );
-            let mut proposal = [glam::Vec2::ZERO; 2];
-            let mut support = [false; 2];
-            for f in 0..2 {
-                let at_heel = -(heel[f] - self.root.heel_rel[f]).truncate();
-                let at_toe = -(toe[f] - self.root.toe_rel[f]).truncate();
-                let along = at_toe - at_heel;
-                let heel_height = heel[f].z - lowest[f];
-                let rise = toe[f].z - heel[f].z;
-                // The cost is quadratic in the sole point s (0 heel, 1 ball): closed form.
-                let num = wv * along.dot(at_heel - predicted) + wz * heel_height * rise;
-                let den = wv * along.length_squared() + wz * rise * rise;
-                let s = if den > 1e-12 {
-                    (-num / den).clamp(0.0, 1.0)
+            let cost = PivotCost {
+                predicted: (self.root.velocity_m_s + self.hips_acceleration() * dt_s) * dt_s,
+                speed: 1.0 / (speed_scale * speed_scale),
+                height: 1.0 / (height_scale * height_scale),
+                accel: if c.pivot_accel_tolerance_m_s2 > 0.0 {
+                    1.0 / (c.pivot_accel_tolerance_m_s2 * c.pivot_accel_tolerance_m_s2)
                 } else {
-                    0.5
-                };
-                proposal[f] = at_heel + s * along;
-                support[f] = self.foot_still[f] && lowest[f] <= floor_rel + c.height_tolerance_m;
-            }
+                    0.0
+                },
+            };
+            let predicted = cost.predicted;
+            let proposal = [0, 1].map(|f| self.pivot_proposal(f, &feet[f], &cost, motion[f]));
+            let mut support =
+                [0, 1].map(|f| self.foot_still[f] && lowest[f] <= floor_rel + c.height_tolerance_m);
             if !support[0] && !support[1] {
                 support[usize::from(lowest[1] < lowest[0])] = true;
+            }
+            // Two planted feet move the root alike; when their proposals part by more than a
+            // quarter of the speed scale, one of them is not planted: the one further from the
+            // prediction.
+            if support[0]
+                && support[1]
+                && (proposal[0] - proposal[1]).length() > PLANTED_AGREEMENT * speed_scale
+            {
+                let off = usize::from(
+                    (proposal[1] - predicted).length() > (proposal[0] - predicted).length(),
+                );
+                support[off] = false;
             }
             let count = support.iter().filter(|&&s| s).count().max(1) as f32;
             let mut shift = (0..2)
@@ -532,8 +681,8 @@ impl Solver {
             self.contacts = [true; 2];
         }
         self.root.position_m.z = -floor_rel;
-        self.root.heel_rel = heel;
-        self.root.toe_rel = toe;
+        self.root.feet = feet;
+        self.root.foot_omega_rad_s = omega;
         let root = self.root.position_m;
         for (p, r) in self.positions.iter_mut().zip(relative.iter()) {
             *p = root + *r;
