@@ -43,9 +43,6 @@ struct Args {
     pivot_accel_tolerance_m_s2: f32,
 }
 
-/// The foot-slide target per contact; contacts above it are listed.
-const SLIDE_TARGET_MM: f32 = 20.0;
-
 const USAGE: &str = "usage: motion_eval --clips CLIP.bvh... [--noise none|low|default|high] [--seed N] [--hold SECONDS] [--inertial-tolerance M_S2] [--pivot-accel-tolerance M_S2]";
 
 /// The value after a tolerance flag: m/s² in 0..=100.
@@ -408,8 +405,9 @@ fn main() -> ExitCode {
                     run.score.planted_slide_mean_mm,
                     run.score.planted_slide_max_mm,
                 );
-                for line in run.score.contacts_over(SLIDE_TARGET_MM) {
-                    eprintln!("{name}: over {SLIDE_TARGET_MM} mm: {line}");
+                let target = MotionScore::SLIDE_TARGET_MM;
+                for line in run.score.contacts_over(target) {
+                    eprintln!("{name}: over {target} mm: {line}");
                 }
             }
             Err(e) => {

@@ -2,7 +2,7 @@
 //! inertial modules would measure and the body-part states that motion has.
 //!
 //! - Motions: the [`Motion`] trait and the built-in [`ProceduralMotion`] (walks a circle, turns,
-//!   swings its arms, nods).
+//!   swings its arms, nods); [`leg_ik`] for motions that put a foot where they want it.
 //! - [`VirtualSuit::sample`] gives, for a capture instant, a [`Frame`] with the exact body-part
 //!   states (positions by forward kinematics over Table 1, orientations, velocities) and the
 //!   module samples consistent with them: module orientation = part orientation × a fixed mounting
@@ -38,7 +38,7 @@ pub use bvh::{
     Bvh, BvhChannel, BvhError, BvhJoint, BvhMotion, BvhOptions, BvhResult, HoldPose, JointMap,
 };
 pub use hub::{HubOptions, VirtualHub};
-pub use motion::{Motion, Pose, ProceduralMotion};
+pub use motion::{Motion, Pose, ProceduralMotion, leg_ik};
 pub use noise::{NoiseLevel, SensorNoise};
 pub use score::{ContactCriteria, ContactScore, MotionScore, Scorer, percentile};
 pub use suit::{VirtualSuit, default_mountings, random_mountings};

@@ -58,6 +58,35 @@ fn smootherstep(x: f64) -> f64 {
     x * x * x * (x * (6.0 * x - 15.0) + 10.0)
 }
 
+/// Two-link inverse kinematics of a leg: thigh and shank world orientations (rest pose: straight
+/// down, -Z along the segment, Y the knee axis) that put the ankle at `ankle` from the hip joint
+/// at `hip_joint`, the knee bending toward `forward`. A target out of reach straightens the leg
+/// toward it.
+#[must_use]
+pub fn leg_ik(
+    hip_joint: DVec3,
+    ankle: DVec3,
+    forward: DVec3,
+    thigh_m: f64,
+    shank_m: f64,
+) -> (DQuat, DQuat) {
+    let (l1, l2) = (thigh_m, shank_m);
+    let d = ankle - hip_joint;
+    let reach = d.length().clamp((l1 - l2).abs() + 1e-9, l1 + l2);
+    let down = d / d.length().max(1e-12);
+    let axis = forward.cross(down).normalize_or_zero();
+    let axis = if axis == DVec3::ZERO { DVec3::Y } else { axis };
+    let cos = |x: f64| x.clamp(-1.0, 1.0).acos();
+    let hip_angle = cos((l1 * l1 + reach * reach - l2 * l2) / (2.0 * l1 * reach));
+    let knee = PI - cos((l1 * l1 + l2 * l2 - reach * reach) / (2.0 * l1 * l2));
+    let thigh_dir = DQuat::from_axis_angle(axis, -hip_angle) * down;
+    // The thigh frame: its -Z along the thigh, its Y the knee axis.
+    let z = -thigh_dir;
+    let x = axis.cross(z);
+    let thigh = DQuat::from_mat3(&glam::DMat3::from_cols(x, axis, z)).normalize();
+    (thigh, thigh * DQuat::from_rotation_y(knee))
+}
+
 impl ProceduralMotion {
     /// The motion for an avatar of these dimensions (the hips bob around their rest height,
     /// slightly lowered by the bent knees).
@@ -141,25 +170,6 @@ impl ProceduralMotion {
         (p + DVec3::Z * lift_m * (PI * x).sin().powi(3), heading)
     }
 
-    /// Thigh and shank world orientations that put the ankle at `ankle`, knee toward `forward`.
-    fn leg_ik(&self, hip_joint: DVec3, ankle: DVec3, forward: DVec3) -> (DQuat, DQuat) {
-        let (l1, l2) = (self.thigh_m, self.shank_m);
-        let d = ankle - hip_joint;
-        let reach = d.length().clamp((l1 - l2).abs() + 1e-9, l1 + l2);
-        let down = d / d.length().max(1e-12);
-        let axis = forward.cross(down).normalize_or_zero();
-        let axis = if axis == DVec3::ZERO { DVec3::Y } else { axis };
-        let cos = |x: f64| x.clamp(-1.0, 1.0).acos();
-        let hip_angle = cos((l1 * l1 + reach * reach - l2 * l2) / (2.0 * l1 * reach));
-        let knee = PI - cos((l1 * l1 + l2 * l2 - reach * reach) / (2.0 * l1 * l2));
-        let thigh_dir = DQuat::from_axis_angle(axis, -hip_angle) * down;
-        // The thigh frame: its -Z along the thigh, its Y the knee axis.
-        let z = -thigh_dir;
-        let x = axis.cross(z);
-        let thigh = DQuat::from_mat3(&glam::DMat3::from_cols(x, axis, z)).normalize();
-        (thigh, thigh * DQuat::from_rotation_y(knee))
-    }
-
     fn walk(&self, t_s: f64) -> Pose {
         let mut q = [DQuat::IDENTITY; BoneId::COUNT];
         let mut set = |bone: BoneId, rotation: DQuat| q[bone.index()] = rotation;
@@ -204,7 +214,7 @@ impl ProceduralMotion {
         {
             let (ankle, foot_heading) = self.ankle(side, t_s, ankle_z, a * SWING_LIFT_M);
             let hip_joint = root + hips_q * self.hip_joints_m[side];
-            let (thigh, shank) = self.leg_ik(hip_joint, ankle, forward);
+            let (thigh, shank) = leg_ik(hip_joint, ankle, forward, self.thigh_m, self.shank_m);
             set(up_leg, hips_q.inverse() * thigh);
             set(leg, thigh.inverse() * shank);
             // The foot stays flat, turned to its footstep's heading.

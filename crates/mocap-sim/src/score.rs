@@ -324,6 +324,9 @@ impl MotionScore {
     /// The header of [`MotionScore::table_row`]'s Markdown table.
     pub const TABLE_HEADER: &'static str = "| clip | frames (solved) | orientation mean / p95 (°) | joints mean / p95 (mm) | root mean / end (% of path) | path (m) | foot slide per contact mean / max (mm) | contacts |\n|---|---|---|---|---|---|---|---|";
 
+    /// The evaluations' target for the foot slide of every contact, mm.
+    pub const SLIDE_TARGET_MM: f32 = 20.0;
+
     /// The contacts whose slide exceeds `limit_mm`, one line each: the foot, its frames, its
     /// slide, and how far the true and the solved ankle moved during it.
     pub fn contacts_over(&self, limit_mm: f32) -> impl Iterator<Item = String> + '_ {

@@ -26,9 +26,6 @@ use mocap_sim::{
 };
 use mocap_solver::{ContactConfig, Solver, SolverConfig};
 
-/// The foot-slide target per contact; contacts above it are listed.
-const SLIDE_TARGET_MM: f32 = 20.0;
-
 struct Args {
     clips: Vec<PathBuf>,
     seed: u64,
@@ -235,8 +232,9 @@ fn main() -> ExitCode {
                     s.planted_slide_max_mm,
                     s.slide_max_at
                 );
-                for line in s.contacts_over(SLIDE_TARGET_MM) {
-                    eprintln!("{name}: over {SLIDE_TARGET_MM} mm: {line}");
+                let target = MotionScore::SLIDE_TARGET_MM;
+                for line in s.contacts_over(target) {
+                    eprintln!("{name}: over {target} mm: {line}");
                 }
             }
             Err(e) => {

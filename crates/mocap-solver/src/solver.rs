@@ -295,11 +295,9 @@ impl Solver {
             }
             if let Some(f) = FEET.iter().position(|&b| b == s.bone) {
                 let c = &self.config.contact;
-                let gyro = Vec3::from(s.gyro_rad_s).length();
-                let accel = Vec3::from(s.accel_g).length();
-                self.foot_still[f] =
-                    gyro < c.gyro_threshold_rad_s && (accel - 1.0).abs() < c.accel_tolerance_g;
                 let (gyro, accel) = (Vec3::from(s.gyro_rad_s), Vec3::from(s.accel_g));
+                self.foot_still[f] = gyro.length() < c.gyro_threshold_rad_s
+                    && (accel.length() - 1.0).abs() < c.accel_tolerance_g;
                 self.foot_imu[f] =
                     Some((gyro, accel)).filter(|_| gyro.is_finite() && accel.is_finite());
             }

@@ -8,7 +8,7 @@ mod common;
 use common::{RATE_HZ, empty_parts, frame, frames_in, random_mountings, smoothstep};
 use glam::{DQuat, DVec3, Vec2, Vec3};
 use mocap_core::{BodyDimensions, BoneId, DEFAULT_MODULE_LAYOUT};
-use mocap_sim::{Motion, Pose, VirtualSuit};
+use mocap_sim::{Motion, Pose, VirtualSuit, leg_ik};
 use mocap_solver::{Solver, SolverConfig};
 
 const HOLD_S: f64 = 2.0;
@@ -44,24 +44,11 @@ impl SlidingFoot {
     }
 
     /// Local rotations of thigh, shank and foot that put the ankle `forward_m` ahead of and
-    /// `below_m` under the hip joint.
+    /// `below_m` under the hip joint (the hips stay level).
     fn leg(&self, forward_m: f64, below_m: f64) -> [DQuat; 3] {
-        let (l1, l2) = (self.thigh_m, self.shank_m);
-        let d = forward_m.hypot(below_m).min(l1 + l2);
-        let toward = forward_m.atan2(below_m);
-        let at_hip = ((l1 * l1 + d * d - l2 * l2) / (2.0 * l1 * d))
-            .clamp(-1.0, 1.0)
-            .acos();
-        let at_ankle = ((l2 * l2 + d * d - l1 * l1) / (2.0 * l2 * d))
-            .clamp(-1.0, 1.0)
-            .acos();
-        // Angles from straight down toward +X; a rotation about Y by -φ points down-forward.
-        let (thigh, shank) = (toward + at_hip, toward - at_ankle);
-        [
-            DQuat::from_rotation_y(-thigh),
-            DQuat::from_rotation_y(thigh - shank),
-            DQuat::from_rotation_y(shank),
-        ]
+        let ankle = DVec3::new(forward_m, 0.0, -below_m);
+        let (thigh, shank) = leg_ik(DVec3::ZERO, ankle, DVec3::X, self.thigh_m, self.shank_m);
+        [thigh, thigh.inverse() * shank, shank.inverse()]
     }
 }
 

@@ -7,9 +7,9 @@ mod common;
 
 use common::{empty_parts, frame, random_mountings, smoothstep};
 use glam::{DQuat, DVec3, Vec3};
-use mocap_core::{BodyDimensions, BoneId, DEFAULT_MODULE_LAYOUT};
+use mocap_core::{BodyDimensions, BoneId, DEFAULT_MODULE_LAYOUT, FootSole};
 use mocap_sim::{Motion, Pose, VirtualSuit};
-use mocap_solver::{ContactConfig, FootGeometry, Solver, SolverConfig};
+use mocap_solver::{ContactConfig, Solver, SolverConfig};
 
 const HOLD_S: f64 = 2.0;
 const LIFT_S: f64 = 0.5;
@@ -37,7 +37,7 @@ impl HeelTurn {
             .iter()
             .map(|&b| dims.offset(b))
             .sum();
-        let heel = ankle + Vec3::from_array(FootGeometry::from_dimensions(dims).heel_m);
+        let heel = ankle + dims.foot_sole.heel_m;
         Self {
             hips_m,
             heel_m: hips_m + heel.as_dvec3(),
@@ -74,7 +74,7 @@ const ROCK_HZ: f64 = 0.8;
 /// lowest point of the sole stays on the floor.
 struct AnkleRock {
     hips_z_m: f64,
-    sole: FootGeometry,
+    sole: FootSole,
 }
 
 impl AnkleRock {
@@ -86,8 +86,8 @@ impl AnkleRock {
     /// The lowest sole point below the ankle of a foot pitched by `pitch_rad`, m.
     fn sole_low_m(&self, pitch_rad: f64) -> f64 {
         let q = DQuat::from_rotation_y(pitch_rad);
-        let heel = q * Vec3::from_array(self.sole.heel_m).as_dvec3();
-        let ball = q * Vec3::from_array(self.sole.toe_m).as_dvec3();
+        let heel = q * self.sole.heel_m.as_dvec3();
+        let ball = q * self.sole.ball_m.as_dvec3();
         heel.z.min(ball.z)
     }
 }
@@ -145,7 +145,7 @@ fn rock_error_m(contact: ContactConfig) -> f32 {
     let dims = BodyDimensions::default();
     let motion = AnkleRock {
         hips_z_m: f64::from(dims.offset(BoneId::HIPS).z),
-        sole: FootGeometry::from_dimensions(&dims),
+        sole: dims.foot_sole,
     };
     let frames = common::frames_in(ROCK_START_S + 5.0 / ROCK_HZ);
     let config = SolverConfig {
