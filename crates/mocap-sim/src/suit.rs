@@ -144,9 +144,11 @@ impl<M: Motion> VirtualSuit<M> {
         }
     }
 
-    /// Where a module sits in its part's frame: halfway along the segment to its first child,
-    /// or a little below the key point of an end part.
-    fn module_lever_m(&self, bone: BoneId) -> DVec3 {
+    /// Where the module on `bone` sits in its part's frame, from the part's key point, m:
+    /// halfway along the segment to its first child, or 3 cm below the key point of an end part
+    /// (a foot, a hand, the head).
+    #[must_use]
+    pub fn module_lever_m(&self, bone: BoneId) -> DVec3 {
         match bone.children().first() {
             Some(&child) => 0.5 * self.dimensions.offset(child).as_dvec3(),
             None => DVec3::new(0.0, 0.0, -0.03),
