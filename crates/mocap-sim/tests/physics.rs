@@ -4,6 +4,7 @@
 use glam::{Quat, Vec3};
 use mocap_core::{
     AvatarId, BodyDimensions, BoneId, CaptureTime, DEFAULT_MODULE_LAYOUT, Frame, FrameId,
+    STANDARD_GRAVITY_M_S2,
 };
 use mocap_sim::{ProceduralMotion, VirtualSuit, default_mountings};
 
@@ -155,16 +156,16 @@ fn accelerometer_integrates_to_the_modules_path() {
     let suit = suit();
     let f = frames(241);
     let dt = DT_S;
-    let gravity = Vec3::new(0.0, 0.0, 9.806_65);
-    for (slot, &bone) in DEFAULT_MODULE_LAYOUT.iter().enumerate() {
+    let gravity = Vec3::new(0.0, 0.0, STANDARD_GRAVITY_M_S2);
+    for &bone in &DEFAULT_MODULE_LAYOUT {
         let lever = suit.module_lever_m(bone).as_vec3();
         let at = |k: usize| {
             let part = f[k].part(bone);
             Vec3::from(part.position_m) + Quat::from(part.orientation) * lever
         };
         let accel = |k: usize| {
-            let m = &f[k].modules[slot];
-            Quat::from(m.orientation) * Vec3::from(m.accel_g) * 9.806_65 - gravity
+            let m = f[k].module(bone).unwrap();
+            Quat::from(m.orientation) * Vec3::from(m.accel_g) * STANDARD_GRAVITY_M_S2 - gravity
         };
         let mut p = at(1);
         let mut v = (at(1) - at(0)) / dt;
