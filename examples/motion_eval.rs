@@ -7,9 +7,12 @@
 //!
 //! ```text
 //! cargo run --release --example motion_eval -- --clips ../shared/data/motion/*.bvh
-//!     [--noise none|low|default|high] [--seed N] [--hold SECONDS] [--inertial-tolerance M_S2]
+//!     [--noise none|low|default|high] [--seed N] [--hold SECONDS]
+//!     [--units auto|m|cm|mm|in|cmu|M_PER_UNIT] [--inertial-tolerance M_S2]
 //!     [--pivot-accel-tolerance M_S2]
 //! ```
+//!
+//! `--units` is the clips' length unit (default: told from each skeleton's size).
 //!
 //! `--inertial-tolerance` sets the avatar's `root_inertial_tolerance_m_s2` (default 4) and
 //! `--pivot-accel-tolerance` its `foot_pivot_accel_tolerance_m_s2` (default 2); 0 turns either
@@ -30,7 +33,9 @@ use std::time::{Duration, SystemTime, UNIX_EPOCH};
 use anyhow::{Context as _, bail};
 use mocap_core::{AvatarId, BodyPartState, BoneId, CaptureTime, DEFAULT_MODULE_LAYOUT, FrameId};
 use mocap_proto::v1::{self as pb, inertial_mocap_client::InertialMocapClient};
-use mocap_sim::{ContactCriteria, HubOptions, MotionScore, NoiseLevel, Scorer, VirtualHub};
+use mocap_sim::{
+    BvhUnits, ContactCriteria, HubOptions, MotionScore, NoiseLevel, Scorer, VirtualHub,
+};
 use mocapd::{Config, Daemon, HubPort};
 use tokio_stream::StreamExt as _;
 
@@ -39,6 +44,7 @@ struct Args {
     seed: u64,
     noise: NoiseLevel,
     hold_s: f64,
+    units: BvhUnits,
     inertial_tolerance_m_s2: f32,
     pivot_accel_tolerance_m_s2: f32,
 }
@@ -59,6 +65,7 @@ fn parse_args() -> Result<Args, String> {
         seed: 1,
         noise: NoiseLevel::Default,
         hold_s: 3.0,
+        units: BvhUnits::Auto,
         inertial_tolerance_m_s2: mocap_solver::ContactConfig::default().inertial_tolerance_m_s2,
         pivot_accel_tolerance_m_s2: mocap_solver::ContactConfig::default()
             .pivot_accel_tolerance_m_s2,
@@ -89,6 +96,11 @@ fn parse_args() -> Result<Args, String> {
                     .and_then(|s| s.parse().ok())
                     .filter(|h: &f64| (1.5..=30.0).contains(h))
                     .ok_or("--hold needs seconds in 1.5..=30 (the calibration needs 1 s still)")?;
+            }
+            "--units" => {
+                in_clips = false;
+                let v = it.next().unwrap_or_default();
+                args.units = v.parse().map_err(|e| format!("--units: {e}"))?;
             }
             "--inertial-tolerance" => {
                 in_clips = false;
@@ -152,11 +164,13 @@ struct Run {
 fn daemon_config(clip: &Path, link: &Path, rate_hz: f32, args: &Args) -> anyhow::Result<Config> {
     let text = format!(
         "[[avatar]]\nid = 0\nrate_hz = {rate_hz}\nskeleton_bvh = {clip:?}\n\
+         skeleton_units = \"{units}\"\n\
          root_inertial_tolerance_m_s2 = {inertial:?}\n\
          foot_pivot_accel_tolerance_m_s2 = {pivot:?}\n\n\
          [[source]]\nkind = \"serial\"\npath = {link:?}\navatar = 0\n",
         clip = clip.display().to_string(),
         link = link.display().to_string(),
+        units = args.units,
         inertial = args.inertial_tolerance_m_s2,
         pivot = args.pivot_accel_tolerance_m_s2,
     );
@@ -167,7 +181,7 @@ fn daemon_config(clip: &Path, link: &Path, rate_hz: f32, args: &Args) -> anyhow:
 async fn evaluate(clip: &Path, args: &Args) -> anyhow::Result<Run> {
     let dir = tempfile::tempdir().context("temporary directory")?;
     let link = dir.path().join("hub");
-    let motion = mocapd::load_bvh_motion(clip, None, args.hold_s)?;
+    let motion = mocapd::load_bvh_motion(clip, None, args.hold_s, args.units)?;
     let (suit, rate_hz) = mocapd::bvh_suit(motion.clone(), args.seed);
     // The same clip, for the truth (part states do not depend on the mountings).
     let (truth_suit, _) = mocapd::bvh_suit(motion.clone(), args.seed);

@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 
 use mocap_core::{AvatarId, BodyDimensions, BoneId, DEFAULT_MODULE_LAYOUT};
 use mocap_fusion::FusionConfig;
-use mocap_sim::{BvhMotion, BvhOptions, NoiseLevel};
+use mocap_sim::{BvhMotion, BvhOptions, BvhUnits, NoiseLevel};
 use mocap_solver::{CalibrationPose, ContactConfig};
 use mocap_store::AvatarSpec;
 use mocap_udp::{UdpConfig, VmcConfig};
@@ -258,6 +258,10 @@ pub struct AvatarConfig {
     /// A TOML joint-name map for `skeleton_bvh`; default: the built-in map that fits the file.
     #[serde(default)]
     pub skeleton_map: Option<PathBuf>,
+    /// The length unit of `skeleton_bvh`: "auto" (told from the skeleton's size), "m", "cm",
+    /// "mm", "in", "cmu" (the CMU database's 1/0.45 inch), or metres per file unit.
+    #[serde(default)]
+    pub skeleton_units: Option<String>,
     /// Explicit segment lengths by Table 1 name, m: the distance from the part's key point to its
     /// parent's (for Hips, the hip height). They override the height's proportions or the BVH.
     #[serde(default)]
@@ -472,6 +476,7 @@ impl Config {
                 auto_calibrate: AutoCalibrate::NPose,
                 skeleton_bvh: None,
                 skeleton_map: None,
+                skeleton_units: None,
                 segments: BTreeMap::new(),
                 root_inertial_tolerance_m_s2: default_inertial_tolerance(),
                 foot_pivot_accel_tolerance_m_s2: default_pivot_accel_tolerance(),
@@ -778,17 +783,30 @@ impl Config {
 impl AvatarConfig {
     /// The body dimensions: from the BVH skeleton or the height, then the explicit segments.
     fn dimensions(&self, index: usize) -> Result<BodyDimensions, ConfigError> {
+        let units = match &self.skeleton_units {
+            Some(text) => text.parse::<BvhUnits>().map_err(|e| {
+                invalid(
+                    format!("avatar[{index}].skeleton_units"),
+                    text,
+                    e.to_string(),
+                )
+            })?,
+            None => BvhUnits::Auto,
+        };
         let base = match &self.skeleton_bvh {
             Some(path) => {
-                let motion =
-                    BvhMotion::from_file(path, self.skeleton_map.as_deref(), BvhOptions::default())
-                        .map_err(|e| {
-                            invalid(
-                                format!("avatar[{index}].skeleton_bvh"),
-                                path.display(),
-                                e.to_string(),
-                            )
-                        })?;
+                let options = BvhOptions {
+                    units,
+                    ..BvhOptions::default()
+                };
+                let motion = BvhMotion::from_file(path, self.skeleton_map.as_deref(), options)
+                    .map_err(|e| {
+                        invalid(
+                            format!("avatar[{index}].skeleton_bvh"),
+                            path.display(),
+                            e.to_string(),
+                        )
+                    })?;
                 motion.dimensions().clone()
             }
             None => BodyDimensions::from_height(self.height_m),

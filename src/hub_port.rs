@@ -5,7 +5,9 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context as _;
 use mocap_core::DEFAULT_MODULE_LAYOUT;
-use mocap_sim::{BvhMotion, BvhOptions, Motion, VirtualHub, VirtualSuit, random_mountings};
+use mocap_sim::{
+    BvhMotion, BvhOptions, BvhUnits, Motion, VirtualHub, VirtualSuit, random_mountings,
+};
 use serialport::{SerialPort, TTYPort};
 
 /// Where the virtual hub writes.
@@ -53,10 +55,17 @@ impl HubPort {
 }
 
 /// Reads a BVH clip for the virtual suit: `hold_s` seconds of N-pose calibration hold, then the
-/// clip; `map` a TOML joint-name map, else the built-in map that fits the clip.
-pub fn load_bvh_motion(clip: &Path, map: Option<&Path>, hold_s: f64) -> anyhow::Result<BvhMotion> {
+/// clip; `map` a TOML joint-name map, else the built-in map that fits the clip; `units` the
+/// file's length unit ([`BvhUnits::Auto`]: told from the skeleton's size).
+pub fn load_bvh_motion(
+    clip: &Path,
+    map: Option<&Path>,
+    hold_s: f64,
+    units: BvhUnits,
+) -> anyhow::Result<BvhMotion> {
     let options = BvhOptions {
         hold_s,
+        units,
         ..BvhOptions::default()
     };
     BvhMotion::from_file(clip, map, options).with_context(|| format!("motion {}", clip.display()))

@@ -235,6 +235,10 @@ fn body_dimensions_from_segments_and_from_a_bvh_skeleton() {
             format!("{AVATAR}skeleton_bvh = \"/nonexistent/clip.bvh\"\n"),
             "avatar[0].skeleton_bvh",
         ),
+        (
+            format!("{AVATAR}skeleton_units = \"furlong\"\n"),
+            "avatar[0].skeleton_units",
+        ),
     ] {
         let message = error_of(&text);
         assert!(
@@ -271,4 +275,17 @@ fn body_dimensions_from_segments_and_from_a_bvh_skeleton() {
     let sole = dims.foot_sole;
     assert!((sole.heel_m.z + 0.05).abs() < 1e-4, "{sole:?}");
     assert!((sole.ball_m.x - 0.085).abs() < 1e-4, "{sole:?}");
+    // The same skeleton read as centimetres is a hundred times smaller.
+    let text = format!(
+        "{AVATAR}skeleton_bvh = \"{}\"\nskeleton_units = \"cm\"\n",
+        clip.display()
+    );
+    let specs = Config::from_toml(&text, "t")
+        .unwrap()
+        .avatar_specs()
+        .unwrap();
+    let leg = specs[0]
+        .dimensions
+        .segment_length(mocap_core::BoneId::LEFT_LEG);
+    assert!((leg - 0.005).abs() < 1e-5, "{leg}");
 }

@@ -11,7 +11,8 @@ use mocap_core::{BodyDimensions, DEFAULT_MODULE_LAYOUT};
 use mocap_fusion::FilterKind;
 use mocap_proto::v1::{self as pb, inertial_mocap_client::InertialMocapClient};
 use mocap_sim::{
-    HubOptions, Motion, NoiseLevel, ProceduralMotion, VirtualHub, VirtualSuit, random_mountings,
+    BvhUnits, HubOptions, Motion, NoiseLevel, ProceduralMotion, VirtualHub, VirtualSuit,
+    random_mountings,
 };
 use mocapd::{HubPort, run_virtual_hub};
 use serde_json::{Value, json};
@@ -186,6 +187,10 @@ struct SimArgs {
     /// Seconds of calibration hold (N-pose) before the clip, blending into it.
     #[arg(long, default_value_t = 3.0)]
     hold: f64,
+    /// The clip's length unit: auto (told from the skeleton's size), m, cm, mm, in, cmu (the CMU
+    /// database's 1/0.45 inch), or metres per file unit.
+    #[arg(long, default_value = "auto", requires = "motion")]
+    units: BvhUnits,
     /// Noise: none, low, default, high.
     #[arg(long, default_value = "default")]
     noise: NoiseLevel,
@@ -519,8 +524,19 @@ fn sim(args: &SimArgs, stop: &AtomicBool) -> anyhow::Result<()> {
         (None, None) => bail!("pass --port PATH or --pty LINK"),
     };
     if let Some(clip) = &args.motion {
-        let motion = mocapd::load_bvh_motion(clip, args.map.as_deref(), args.hold)
+        let motion = mocapd::load_bvh_motion(clip, args.map.as_deref(), args.hold, args.units)
             .with_context(|| format!("--motion {}", clip.display()))?;
+        let told = if args.units == BvhUnits::Auto {
+            " (told from the skeleton's size; --units to give it)"
+        } else {
+            ""
+        };
+        eprintln!(
+            "clip {}: {} frames, lengths in {}{told}",
+            clip.display(),
+            motion.frame_count(),
+            motion.units()
+        );
         let (suit, clip_rate) = mocapd::bvh_suit(motion, args.seed);
         run_hub(suit, args, args.rate.unwrap_or(clip_rate), &mut port, stop)
     } else {

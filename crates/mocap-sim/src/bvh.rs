@@ -41,6 +41,9 @@ pub enum BvhError {
     /// The map does not fit the file's hierarchy.
     #[error("retargeting: {0}")]
     Retarget(String),
+    /// The file's length unit is not known, or not a valid one.
+    #[error("length unit: {0}")]
+    Units(String),
 }
 
 /// Result of BVH parsing and retargeting.
@@ -316,6 +319,84 @@ impl Bvh {
     pub fn frame(&self, k: usize) -> Option<&[f64]> {
         let start = k.checked_mul(self.channel_count)?;
         self.values.get(start..start + self.channel_count)
+    }
+
+    /// The largest side of the rest skeleton's bounding box (every joint and end site), file
+    /// units.
+    #[must_use]
+    pub fn rest_extent(&self) -> f64 {
+        let (_, joints) = self.global_pose(None);
+        // In the rest pose every joint frame is the file frame, so an end site is its offset away.
+        let ends = self
+            .joints
+            .iter()
+            .zip(&joints)
+            .filter_map(|(j, p)| j.end_site.map(|e| *p + e));
+        let (lo, hi) = joints.iter().copied().chain(ends).fold(
+            (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+            |(lo, hi), p| (lo.min(p), hi.max(p)),
+        );
+        (hi - lo).max_element().max(0.0)
+    }
+
+    /// The file's length unit, told from the size of its rest skeleton (BVH does not record
+    /// one): of metres, centimetres, millimetres, inches and the CMU unit, the one that makes
+    /// the skeleton's largest extent ([`Bvh::rest_extent`]) nearest a person's 1.6 m (nearest by
+    /// ratio). That is right for any skeleton from 1.1 to 2.3 m across; an error when even the
+    /// nearest unit leaves it outside 0.8..=3.2 m.
+    pub fn detect_units(&self) -> BvhResult<BvhUnits> {
+        const TYPICAL_M: f64 = 1.6;
+        let extent = self.rest_extent();
+        let size_of = |u: BvhUnits| extent * u.metres_per_unit().unwrap_or(1.0);
+        let best = BvhUnits::NAMED
+            .into_iter()
+            .min_by(|&a, &b| {
+                (size_of(a) / TYPICAL_M)
+                    .ln()
+                    .abs()
+                    .total_cmp(&(size_of(b) / TYPICAL_M).ln().abs())
+            })
+            .unwrap_or(BvhUnits::Metres);
+        if (0.8..=3.2).contains(&size_of(best)) {
+            Ok(best)
+        } else {
+            Err(BvhError::Units(format!(
+                "the rest skeleton spans {extent:.4} file units, which no unit (m, cm, mm, in, \
+                 cmu) makes a person's size (0.8 to 3.2 m); give the file's unit"
+            )))
+        }
+    }
+
+    /// The same clip with its lengths (offsets, end sites, position channels) multiplied by
+    /// `metres_per_unit`.
+    #[must_use]
+    pub fn scaled(&self, metres_per_unit: f64) -> Self {
+        let mut out = self.clone();
+        for joint in &mut out.joints {
+            joint.offset *= metres_per_unit;
+            joint.end_site = joint.end_site.map(|e| e * metres_per_unit);
+        }
+        let positions: Vec<usize> = self
+            .joints
+            .iter()
+            .flat_map(|j| {
+                j.channels.iter().enumerate().filter_map(move |(k, c)| {
+                    matches!(
+                        c,
+                        BvhChannel::Xposition | BvhChannel::Yposition | BvhChannel::Zposition
+                    )
+                    .then_some(j.first_channel + k)
+                })
+            })
+            .collect();
+        if self.channel_count > 0 {
+            for frame in out.values.chunks_exact_mut(self.channel_count) {
+                for &c in &positions {
+                    frame[c] *= metres_per_unit;
+                }
+            }
+        }
+        out
     }
 
     /// Global rotations (joint frame → file frame) and positions of every joint, file units, for
@@ -698,6 +779,8 @@ pub struct BvhOptions {
     pub blend_s: f64,
     /// The pose held.
     pub hold_pose: HoldPose,
+    /// The file's length unit.
+    pub units: BvhUnits,
 }
 
 impl Default for BvhOptions {
@@ -706,7 +789,95 @@ impl Default for BvhOptions {
             hold_s: 3.0,
             blend_s: 0.5,
             hold_pose: HoldPose::NPose,
+            units: BvhUnits::Auto,
         }
+    }
+}
+
+/// The length unit of a BVH file's offsets and root positions (the format does not say).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum BvhUnits {
+    /// Told from the size of the rest skeleton ([`Bvh::detect_units`]).
+    #[default]
+    Auto,
+    /// Metres (`m`).
+    Metres,
+    /// Centimetres (`cm`): Mixamo, most animation packages.
+    Centimetres,
+    /// Millimetres (`mm`).
+    Millimetres,
+    /// Inches (`in`).
+    Inches,
+    /// The CMU database's unit (`cmu`): its ASF length unit, 1/0.45 inch = 0.05644 m, which its
+    /// BVH conversions keep (CMU motion capture FAQ).
+    Cmu,
+    /// Any other unit: metres per file unit (a positive number).
+    MetresPerUnit(f64),
+}
+
+impl BvhUnits {
+    /// The units with a name, in the order [`Bvh::detect_units`] considers them.
+    pub const NAMED: [Self; 5] = [
+        Self::Metres,
+        Self::Centimetres,
+        Self::Millimetres,
+        Self::Inches,
+        Self::Cmu,
+    ];
+
+    /// Metres per file unit; `None` for [`BvhUnits::Auto`].
+    #[must_use]
+    pub fn metres_per_unit(self) -> Option<f64> {
+        match self {
+            Self::Auto => None,
+            Self::Metres => Some(1.0),
+            Self::Centimetres => Some(0.01),
+            Self::Millimetres => Some(0.001),
+            Self::Inches => Some(0.0254),
+            Self::Cmu => Some(0.0254 / 0.45),
+            Self::MetresPerUnit(m) => Some(m),
+        }
+    }
+}
+
+impl fmt::Display for BvhUnits {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Auto => f.write_str("auto"),
+            Self::Metres => f.write_str("m"),
+            Self::Centimetres => f.write_str("cm"),
+            Self::Millimetres => f.write_str("mm"),
+            Self::Inches => f.write_str("in"),
+            Self::Cmu => f.write_str("cmu"),
+            Self::MetresPerUnit(m) => write!(f, "{m}"),
+        }
+    }
+}
+
+impl std::str::FromStr for BvhUnits {
+    type Err = BvhError;
+
+    /// `auto`, `m`, `cm`, `mm`, `in`, `cmu`, or metres per file unit (a number in 1e-6..=1e3).
+    fn from_str(s: &str) -> BvhResult<Self> {
+        Ok(match s.trim() {
+            "auto" => Self::Auto,
+            "m" => Self::Metres,
+            "cm" => Self::Centimetres,
+            "mm" => Self::Millimetres,
+            "in" => Self::Inches,
+            "cmu" => Self::Cmu,
+            other => other
+                .parse::<f64>()
+                .ok()
+                .filter(|m| (1e-6..=1e3).contains(m))
+                .map(Self::MetresPerUnit)
+                .ok_or_else(|| {
+                    BvhError::Units(format!(
+                        "`{other}`: allowed: auto, m, cm, mm, in, cmu, or metres per file unit \
+                         (1e-6 to 1000)"
+                    ))
+                })?,
+        })
     }
 }
 
@@ -740,6 +911,7 @@ pub struct BvhMotion {
     mapped: [bool; BoneId::COUNT],
     toes_m: [Option<DVec3>; 2],
     ankle_height_m: f64,
+    units: BvhUnits,
 }
 
 // File frame (Y up, facing +Z, left +X) → world frame (Z up, facing +X, left +Y).
@@ -801,6 +973,12 @@ impl BvhMotion {
         reason = "one retargeting pass over per-part arrays; its steps are commented in order"
     )]
     pub fn new(bvh: &Bvh, map: &JointMap, options: BvhOptions) -> BvhResult<Self> {
+        let units = match options.units {
+            BvhUnits::Auto => bvh.detect_units()?,
+            given => given,
+        };
+        let metres_per_unit = units.metres_per_unit().unwrap_or(1.0);
+        let bvh = &bvh.scaled(metres_per_unit);
         let n_frames = bvh.frame_count();
         if n_frames == 0 {
             return Err(BvhError::Retarget("the clip has no frames".into()));
@@ -1145,6 +1323,7 @@ impl BvhMotion {
             mapped,
             toes_m,
             ankle_height_m,
+            units,
         })
     }
 
@@ -1153,6 +1332,12 @@ impl BvhMotion {
     #[must_use]
     pub fn ankle_height_m(&self) -> f64 {
         self.ankle_height_m
+    }
+
+    /// The file's length unit: as given in [`BvhOptions::units`], or the one detected.
+    #[must_use]
+    pub fn units(&self) -> BvhUnits {
+        self.units
     }
 
     /// Reads a clip and retargets it, with a TOML map file or else the built-in map that fits.

@@ -16,7 +16,9 @@
 //!
 //! - BVH clips: [`Bvh`] parses a file, [`JointMap`] names its joints as Table 1 parts (built-in
 //!   maps for the CMU, Mixamo and Table 1 conventions, or a TOML map file), and [`BvhMotion`]
-//!   plays the clip retargeted onto the 59 parts after a calibration hold ([`BvhOptions`]).
+//!   plays the clip retargeted onto the 59 parts after a calibration hold ([`BvhOptions`]), its
+//!   lengths in metres whatever the file's unit ([`BvhUnits`], told from the skeleton's size
+//!   unless given).
 //!
 //! - Scoring: [`Scorer`] compares solved body-part states with the true ones frame by frame
 //!   (orientation of the sensored parts, root-relative key points, root trajectory, foot slide
@@ -35,7 +37,8 @@ mod score;
 mod suit;
 
 pub use bvh::{
-    Bvh, BvhChannel, BvhError, BvhJoint, BvhMotion, BvhOptions, BvhResult, HoldPose, JointMap,
+    Bvh, BvhChannel, BvhError, BvhJoint, BvhMotion, BvhOptions, BvhResult, BvhUnits, HoldPose,
+    JointMap,
 };
 pub use hub::{HubOptions, VirtualHub};
 pub use motion::{Motion, Pose, ProceduralMotion, leg_ik};

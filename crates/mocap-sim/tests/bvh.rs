@@ -1,8 +1,9 @@
-//! BVH parsing, joint maps, and a small clip written here round-tripping through `BvhMotion`.
+//! BVH parsing, joint maps, length units, and a small clip written here round-tripping through
+//! `BvhMotion`.
 
 use glam::{DQuat, DVec3};
 use mocap_core::{BoneId, DEPTH_FIRST};
-use mocap_sim::{Bvh, BvhError, BvhMotion, BvhOptions, HoldPose, JointMap, Motion};
+use mocap_sim::{Bvh, BvhError, BvhMotion, BvhOptions, BvhUnits, HoldPose, JointMap, Motion};
 
 // A tiny Y-up skeleton facing +Z with CMU-style names; arms hang down in the rest pose.
 const CLIP: &str = "HIERARCHY
@@ -172,6 +173,7 @@ fn a_small_clip_round_trips_through_bvh_motion() {
         hold_s: 1.0,
         blend_s: 0.5,
         hold_pose: HoldPose::NPose,
+        ..BvhOptions::default()
     };
     let motion = BvhMotion::new(&bvh, &JointMap::cmu(), options).unwrap();
     assert_eq!(motion.frame_count(), 3);
@@ -240,4 +242,131 @@ fn the_skeletons_feet_give_the_sole_points() {
     // the heel behind the ankle.
     assert!((sole.ball_m.x - 0.85 * 0.15).abs() < 1e-4, "{sole:?}");
     assert!(sole.heel_m.x < 0.0 && sole.heel_m.y == 0.0 && sole.ball_m.y == 0.0);
+}
+
+/// `CLIP` with every length (offsets and the root's position channels) times `factor`.
+fn clip_scaled(factor: f64) -> String {
+    let mut in_motion = false;
+    let mut out = String::new();
+    for line in CLIP.lines() {
+        let words: Vec<&str> = line.split_whitespace().collect();
+        let scaled = |values: &[&str]| -> Vec<String> {
+            values
+                .iter()
+                .map(|v| (v.parse::<f64>().unwrap() * factor).to_string())
+                .collect()
+        };
+        let line = match words.first() {
+            Some(&"OFFSET") => format!("OFFSET {}", scaled(&words[1..4]).join(" ")),
+            Some(w) if in_motion && w.parse::<f64>().is_ok() => {
+                let mut v = scaled(&words[..3]);
+                v.extend(words[3..].iter().map(|w| (*w).to_owned()));
+                v.join(" ")
+            }
+            _ => line.to_owned(),
+        };
+        in_motion |= line.starts_with("Frame Time");
+        out.push_str(&line);
+        out.push('\n');
+    }
+    out
+}
+
+#[test]
+fn a_clip_in_any_length_unit_plays_the_same_in_metres() {
+    let metres = BvhMotion::new(
+        &Bvh::parse(CLIP).unwrap(),
+        &JointMap::cmu(),
+        BvhOptions::default(),
+    )
+    .unwrap();
+    assert_eq!(metres.units(), BvhUnits::Metres);
+    for (units, file_units_per_metre) in [
+        (BvhUnits::Centimetres, 100.0),
+        (BvhUnits::Millimetres, 1000.0),
+        (BvhUnits::Inches, 1.0 / 0.0254),
+        (BvhUnits::Cmu, 0.45 / 0.0254),
+    ] {
+        let bvh = Bvh::parse(&clip_scaled(file_units_per_metre)).unwrap();
+        assert_eq!(bvh.detect_units().unwrap(), units);
+        let motion = BvhMotion::new(&bvh, &JointMap::cmu(), BvhOptions::default()).unwrap();
+        assert_eq!(motion.units(), units);
+        for bone in BoneId::all() {
+            let (a, b) = (
+                motion.dimensions().segment_length(bone),
+                metres.dimensions().segment_length(bone),
+            );
+            assert!(
+                (a - b).abs() < 1e-5,
+                "{units}: {} {a} against {b}",
+                bone.name()
+            );
+        }
+        for k in 0..=30 {
+            let t = f64::from(k) * 0.05;
+            let (p, q) = (motion.pose(t), metres.pose(t));
+            assert!(
+                (p.root_position_m - q.root_position_m).length() < 1e-9,
+                "{units} at {t} s"
+            );
+            for (a, b) in p.local_rotations.iter().zip(&q.local_rotations) {
+                assert!(a.angle_between(*b) < 1e-9, "{units} at {t} s");
+            }
+        }
+    }
+}
+
+#[test]
+fn a_given_unit_overrides_detection() {
+    let bvh = Bvh::parse(CLIP).unwrap();
+    for (units, shank_m) in [
+        (BvhUnits::Centimetres, 0.0042),
+        (BvhUnits::MetresPerUnit(0.5), 0.21),
+    ] {
+        let options = BvhOptions {
+            units,
+            ..BvhOptions::default()
+        };
+        let motion = BvhMotion::new(&bvh, &JointMap::cmu(), options).unwrap();
+        let shank = motion.dimensions().segment_length(BoneId::LEFT_LEG);
+        assert!(
+            (f64::from(shank) - shank_m).abs() < 1e-6,
+            "{units}: {shank}"
+        );
+    }
+}
+
+#[test]
+fn a_skeleton_of_no_persons_size_needs_its_unit_given() {
+    // 4 × 1.64 m: 6.6 m as metres, 0.37 m as CMU units; no unit makes it 0.8 to 3.2 m.
+    let bvh = Bvh::parse(&clip_scaled(4.0)).unwrap();
+    assert!((bvh.rest_extent() - 4.0 * 1.64).abs() < 1e-9);
+    let err = BvhMotion::new(&bvh, &JointMap::cmu(), BvhOptions::default()).unwrap_err();
+    assert!(matches!(err, BvhError::Units(_)), "{err}");
+    let message = err.to_string();
+    assert!(
+        message.contains("6.56") && message.contains("cmu"),
+        "{message}"
+    );
+    let options = BvhOptions {
+        units: BvhUnits::MetresPerUnit(0.25),
+        ..BvhOptions::default()
+    };
+    assert!(BvhMotion::new(&bvh, &JointMap::cmu(), options).is_ok());
+}
+
+#[test]
+fn units_parse_from_their_names_or_a_scale() {
+    for units in BvhUnits::NAMED.into_iter().chain([BvhUnits::Auto]) {
+        assert_eq!(units.to_string().parse::<BvhUnits>().unwrap(), units);
+    }
+    assert_eq!(
+        "0.01".parse::<BvhUnits>().unwrap(),
+        BvhUnits::MetresPerUnit(0.01)
+    );
+    assert!((BvhUnits::Cmu.metres_per_unit().unwrap() - 0.056_444).abs() < 1e-6);
+    for bad in ["furlong", "0", "-1", "nan", "inf", "1e9", ""] {
+        let err = bad.parse::<BvhUnits>().unwrap_err().to_string();
+        assert!(err.contains("auto, m, cm, mm, in, cmu"), "{bad}: {err}");
+    }
 }

@@ -5,9 +5,10 @@
 //!
 //! ```text
 //! cargo run --release -p mocap-solver --example clip_eval -- --clips ../shared/data/motion/*.bvh
-//!     [--seed N] [--noise none|low|default|high] [--inertial-tolerance M_S2]
-//!     [--pivot-accel-tolerance M_S2]
+//!     [--seed N] [--noise none|low|default|high] [--units auto|m|cm|mm|in|cmu|M_PER_UNIT]
+//!     [--inertial-tolerance M_S2] [--pivot-accel-tolerance M_S2]
 //! ```
+//! `--units` is the clips' length unit (default: told from each skeleton's size).
 //! `--inertial-tolerance` sets `ContactConfig::inertial_tolerance_m_s2` (default 4) and
 //! `--pivot-accel-tolerance` `ContactConfig::pivot_accel_tolerance_m_s2` (default 2); 0 turns
 //! either off.
@@ -21,7 +22,7 @@ use mocap_core::{
     AvatarId, BodyPartState, BoneId, CaptureTime, DEFAULT_MODULE_LAYOUT, FrameId, Vector3,
 };
 use mocap_sim::{
-    BvhMotion, BvhOptions, ContactCriteria, MotionScore, NoiseLevel, Scorer, SensorNoise,
+    BvhMotion, BvhOptions, BvhUnits, ContactCriteria, MotionScore, NoiseLevel, Scorer, SensorNoise,
     VirtualSuit,
 };
 use mocap_solver::{ContactConfig, Solver, SolverConfig};
@@ -30,6 +31,7 @@ struct Args {
     clips: Vec<PathBuf>,
     seed: u64,
     noise: NoiseLevel,
+    units: BvhUnits,
     inertial_tolerance_m_s2: f32,
     pivot_accel_tolerance_m_s2: f32,
 }
@@ -46,6 +48,7 @@ fn parse_args() -> Result<Args, String> {
     let mut clips = Vec::new();
     let mut seed = 1;
     let mut noise = NoiseLevel::None;
+    let mut units = BvhUnits::Auto;
     let mut inertial_tolerance_m_s2 = ContactConfig::default().inertial_tolerance_m_s2;
     let mut pivot_accel_tolerance_m_s2 = ContactConfig::default().pivot_accel_tolerance_m_s2;
     let mut args = std::env::args().skip(1);
@@ -70,6 +73,11 @@ fn parse_args() -> Result<Args, String> {
                     other => return Err(format!("--noise {other:?}: none, low, default or high")),
                 };
             }
+            "--units" => {
+                in_clips = false;
+                let v = args.next().unwrap_or_default();
+                units = v.parse().map_err(|e| format!("--units: {e}"))?;
+            }
             "--inertial-tolerance" => {
                 in_clips = false;
                 inertial_tolerance_m_s2 = tolerance_m_s2(&a, args.next())?;
@@ -93,6 +101,7 @@ fn parse_args() -> Result<Args, String> {
         clips,
         seed,
         noise,
+        units,
         inertial_tolerance_m_s2,
         pivot_accel_tolerance_m_s2,
     })
@@ -132,8 +141,15 @@ fn v(x: Vector3) -> Vec3 {
 
 fn evaluate(path: &PathBuf, args: &Args) -> Result<MotionScore, String> {
     let (seed, noise_level) = (args.seed, args.noise);
-    let motion = BvhMotion::from_file(path, None, BvhOptions::default())
-        .map_err(|e| format!("{}: {e}", path.display()))?;
+    let motion = BvhMotion::from_file(
+        path,
+        None,
+        BvhOptions {
+            units: args.units,
+            ..BvhOptions::default()
+        },
+    )
+    .map_err(|e| format!("{}: {e}", path.display()))?;
     let dims = motion.dimensions().clone();
     let layout = DEFAULT_MODULE_LAYOUT.to_vec();
     let mut rng = Rng(seed);
