@@ -357,6 +357,7 @@ fn pipeline(
         contact: ContactConfig {
             inertial_tolerance_m_s2: avatar.root_inertial_tolerance_m_s2,
             pivot_accel_tolerance_m_s2: avatar.foot_pivot_accel_tolerance_m_s2,
+            airborne_below_g: avatar.root_airborne_below_g,
             ..ContactConfig::default()
         },
         ..SolverConfig::default()

@@ -276,6 +276,11 @@ pub struct AvatarConfig {
     /// "Pivot"); default 2, 0 leaves the accelerometer out.
     #[serde(default = "default_pivot_accel_tolerance")]
     pub foot_pivot_accel_tolerance_m_s2: f32,
+    /// Root translation: the body is in the air while the hips module's specific force stays
+    /// under this and no foot module is stationary (docs/solver.md, "Flight"), g; default 0.3,
+    /// 0 keeps the lowest foot on the floor always.
+    #[serde(default = "default_airborne_below")]
+    pub root_airborne_below_g: f32,
 }
 
 /// Automatic calibration of an avatar.
@@ -381,6 +386,9 @@ fn default_inertial_tolerance() -> f32 {
 fn default_pivot_accel_tolerance() -> f32 {
     ContactConfig::default().pivot_accel_tolerance_m_s2
 }
+fn default_airborne_below() -> f32 {
+    ContactConfig::default().airborne_below_g
+}
 
 fn default_auto_calibrate() -> AutoCalibrate {
     AutoCalibrate::NPose
@@ -480,6 +488,7 @@ impl Config {
                 segments: BTreeMap::new(),
                 root_inertial_tolerance_m_s2: default_inertial_tolerance(),
                 foot_pivot_accel_tolerance_m_s2: default_pivot_accel_tolerance(),
+                root_airborne_below_g: default_airborne_below(),
             }],
             sources: vec![SourceConfig::Simulated {
                 avatar: 0,
@@ -553,6 +562,13 @@ impl Config {
                         "allowed: 0..=100 m/s² (0: off)",
                     ));
                 }
+            }
+            if !(0.0..=1.0).contains(&avatar.root_airborne_below_g) {
+                return Err(invalid(
+                    format!("avatar[{i}].root_airborne_below_g"),
+                    avatar.root_airborne_below_g,
+                    "allowed: 0..=1 g (0: off)",
+                ));
             }
             avatar.module_layout(i)?;
             avatar.dimensions(i)?;

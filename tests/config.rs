@@ -60,6 +60,14 @@ fn every_error_names_its_key() {
             "avatar[0].root_inertial_tolerance_m_s2",
         ),
         (
+            format!("{AVATAR}root_airborne_below_g = 1.5\n"),
+            "avatar[0].root_airborne_below_g",
+        ),
+        (
+            format!("{AVATAR}root_airborne_below_g = nan\n"),
+            "avatar[0].root_airborne_below_g",
+        ),
+        (
             format!("{AVATAR}foot_pivot_accel_tolerance_m_s2 = -0.5\n"),
             "avatar[0].foot_pivot_accel_tolerance_m_s2",
         ),

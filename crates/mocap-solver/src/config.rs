@@ -169,6 +169,11 @@ pub struct ContactConfig {
     /// of the feet's proposed shift from the inertial prediction is taken only up to this bound.
     /// A stationary supporting foot is always followed exactly. Default 4; 0 = no bound.
     pub inertial_tolerance_m_s2: f32,
+    /// The body is in the air while the hips module's specific force stays under this (free
+    /// fall reads 0) and no foot module is stationary: the root then flies on the hips module's
+    /// acceleration, up and down as well, the feet saying nothing, and the lowest foot point may
+    /// leave the floor. g; default 0.3; 0 = never (the lowest foot is always on the floor).
+    pub airborne_below_g: f32,
 }
 
 impl Default for ContactConfig {
@@ -181,6 +186,7 @@ impl Default for ContactConfig {
             pivot_height_tolerance_m: 0.01,
             pivot_accel_tolerance_m_s2: 2.0,
             inertial_tolerance_m_s2: 4.0,
+            airborne_below_g: 0.3,
         }
     }
 }

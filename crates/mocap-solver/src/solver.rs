@@ -57,8 +57,25 @@ struct Root {
     foot_omega_rad_s: [Option<Vec3>; 2],
     /// The root's horizontal velocity over the last frame, m/s.
     velocity_m_s: glam::Vec2,
+    /// Its vertical velocity over the last frame, m/s.
+    vertical_m_s: f32,
+    /// While the hips module reads free fall: the root's height and vertical velocity
+    /// integrated from its specific force since the fall began, and how long it has lasted.
+    fall: Option<Fall>,
     started: bool,
 }
+
+/// The root's vertical motion in free fall (see [`Root::fall`]).
+#[derive(Debug, Clone, Copy)]
+struct Fall {
+    height_m: f32,
+    vertical_m_s: f32,
+    duration_s: f32,
+}
+
+/// How long the hips module must read free fall before the body is taken to be in the air: a
+/// landing's or a stumble's single low sample is not a flight.
+const AIRBORNE_AFTER_S: f32 = 0.015;
 
 /// A foot's points relative to the hips, world axes.
 #[derive(Debug, Clone, Copy, Default)]
@@ -249,7 +266,7 @@ impl Solver {
         self.calibration.as_ref()
     }
 
-    /// Which feet supported the body in the last solved frame (right, left).
+    /// Which feet supported the body in the last solved frame (right, left); neither in flight.
     #[must_use]
     pub fn foot_contacts(&self) -> [bool; 2] {
         self.contacts
@@ -502,13 +519,45 @@ impl Solver {
         })
     }
 
+    /// The hips module's specific force in the world, m/s² (1 g up when at rest).
+    fn hips_specific_force(&self) -> Option<Vec3> {
+        Some(self.world_from_module(BoneId::HIPS)? * self.hips_accel_g? * STANDARD_GRAVITY_M_S2)
+    }
+
     /// The hips' horizontal acceleration in the world from the hips module, m/s² (zero without
     /// one).
     fn hips_acceleration(&self) -> glam::Vec2 {
-        match (self.hips_accel_g, self.world_from_module(BoneId::HIPS)) {
-            (Some(f), Some(q)) => (q * f * STANDARD_GRAVITY_M_S2).truncate(),
-            _ => glam::Vec2::ZERO,
-        }
+        self.hips_specific_force()
+            .map_or(glam::Vec2::ZERO, Vec3::truncate)
+    }
+
+    /// Advances the root's free fall by `dt_s` while the hips module reads one (specific force
+    /// under [`ContactConfig::airborne_below_g`]), starting from the root's last height and
+    /// vertical velocity; ends it otherwise. A fall does not begin while a foot module is
+    /// stationary (a drop on planted feet), but once begun it goes on whatever the feet read: a
+    /// swinging foot passes through 1 g and no rotation. Whether the body is in the air: the
+    /// fall has lasted [`AIRBORNE_AFTER_S`].
+    fn advance_fall(&mut self, dt_s: f32) -> bool {
+        let limit_g = self.config.contact.airborne_below_g;
+        let planted = self.foot_still[0] || self.foot_still[1];
+        let force = self
+            .hips_specific_force()
+            .filter(|f| limit_g > 0.0 && f.length() < limit_g * STANDARD_GRAVITY_M_S2)
+            .filter(|_| self.root.fall.is_some() || !planted);
+        let Some(force) = force else {
+            self.root.fall = None;
+            return false;
+        };
+        let fall = self.root.fall.get_or_insert(Fall {
+            height_m: self.root.position_m.z,
+            vertical_m_s: self.root.vertical_m_s,
+            duration_s: 0.0,
+        });
+        let start_m_s = fall.vertical_m_s;
+        fall.vertical_m_s += (force.z - STANDARD_GRAVITY_M_S2) * dt_s;
+        fall.height_m += 0.5 * (start_m_s + fall.vertical_m_s) * dt_s;
+        fall.duration_s += dt_s;
+        fall.duration_s >= AIRBORNE_AFTER_S
     }
 
     /// Foot `f`'s module's angular velocity in the world this frame, rad/s.
@@ -605,7 +654,15 @@ impl Solver {
         let floor_rel = lowest[0].min(lowest[1]);
         let omega = [0, 1].map(|f| self.foot_omega(f));
         let motion = [0, 1].map(|f| self.foot_motion(f, omega[f], dt_s));
-        if self.root.started {
+        let airborne = self.root.started && self.advance_fall(dt_s);
+        if airborne {
+            // In the air no foot says anything of the root: it flies on the hips module.
+            let shift = (self.root.velocity_m_s + self.hips_acceleration() * dt_s) * dt_s;
+            self.root.velocity_m_s = shift / dt_s;
+            self.contacts = [false; 2];
+            self.root.position_m.x += shift.x;
+            self.root.position_m.y += shift.y;
+        } else if self.root.started {
             let c = &self.config.contact;
             // A foot supports the body when its module is stationary (specific force ≈ 1 g, low
             // angular rate) and its lowest point is near the lowest foot point; with no such
@@ -678,7 +735,20 @@ impl Solver {
             self.root.started = true;
             self.contacts = [true; 2];
         }
-        self.root.position_m.z = -floor_rel;
+        // The lowest foot point is on the floor, or above it in the air.
+        let height_m = match self.root.fall.as_mut().filter(|_| airborne) {
+            Some(fall) if fall.height_m > -floor_rel => fall.height_m,
+            Some(fall) => {
+                fall.height_m = -floor_rel;
+                fall.vertical_m_s = fall.vertical_m_s.max(0.0);
+                -floor_rel
+            }
+            None => -floor_rel,
+        };
+        if self.root.started {
+            self.root.vertical_m_s = (height_m - self.root.position_m.z) / dt_s;
+        }
+        self.root.position_m.z = height_m;
         self.root.feet = feet;
         self.root.foot_omega_rad_s = omega;
         let root = self.root.position_m;
