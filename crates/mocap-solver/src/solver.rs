@@ -73,9 +73,13 @@ struct Fall {
     duration_s: f32,
 }
 
-/// How long the hips module must read free fall before the body is taken to be in the air: a
-/// landing's or a stumble's single low sample is not a flight.
+/// How long the hips module must read free fall before the body may be taken to be in the air:
+/// a landing's or a stumble's single low sample is not a flight.
 const AIRBORNE_AFTER_S: f32 = 0.015;
+/// How far above the floor the fall must have lifted the lowest foot point for the body to be in
+/// the air, m: a body that drops onto planted feet falls as fast as its feet let it, and stays
+/// down.
+const AIRBORNE_CLEARANCE_M: f32 = 0.01;
 
 /// A foot's points relative to the hips, world axes.
 #[derive(Debug, Clone, Copy, Default)]
@@ -535,9 +539,12 @@ impl Solver {
     /// under [`ContactConfig::airborne_below_g`]), starting from the root's last height and
     /// vertical velocity; ends it otherwise. A fall does not begin while a foot module is
     /// stationary (a drop on planted feet), but once begun it goes on whatever the feet read: a
-    /// swinging foot passes through 1 g and no rotation. Whether the body is in the air: the
-    /// fall has lasted [`AIRBORNE_AFTER_S`].
-    fn advance_fall(&mut self, dt_s: f32) -> bool {
+    /// swinging foot passes through 1 g and no rotation. A fall that would take the root under
+    /// `floor_m` (the height that puts the lowest foot point on the floor) goes on from there:
+    /// the feet hold the body up. Whether the body is in the air: the fall has lasted
+    /// [`AIRBORNE_AFTER_S`] and lifted the lowest foot point [`AIRBORNE_CLEARANCE_M`] off the
+    /// floor.
+    fn advance_fall(&mut self, dt_s: f32, floor_m: f32) -> bool {
         let limit_g = self.config.contact.airborne_below_g;
         let planted = self.foot_still[0] || self.foot_still[1];
         let force = self
@@ -548,16 +555,36 @@ impl Solver {
             self.root.fall = None;
             return false;
         };
-        let fall = self.root.fall.get_or_insert(Fall {
-            height_m: self.root.position_m.z,
-            vertical_m_s: self.root.vertical_m_s,
-            duration_s: 0.0,
-        });
-        let start_m_s = fall.vertical_m_s;
-        fall.vertical_m_s += (force.z - STANDARD_GRAVITY_M_S2) * dt_s;
-        fall.height_m += 0.5 * (start_m_s + fall.vertical_m_s) * dt_s;
-        fall.duration_s += dt_s;
-        fall.duration_s >= AIRBORNE_AFTER_S
+        let vertical_m_s2 = force.z - STANDARD_GRAVITY_M_S2;
+        // A frame's velocity from positions is its mean over the frame, half a frame before its
+        // end.
+        let from_positions_m_s =
+            |height_m: f32| (height_m - self.root.position_m.z) / dt_s + 0.5 * vertical_m_s2 * dt_s;
+        let (height_m, start_m_s, duration_s) = match self.root.fall {
+            Some(f) => (f.height_m, f.vertical_m_s, f.duration_s),
+            None => (
+                self.root.position_m.z,
+                self.root.vertical_m_s + 0.5 * vertical_m_s2 * dt_s,
+                0.0,
+            ),
+        };
+        let vertical_m_s = start_m_s + vertical_m_s2 * dt_s;
+        let height_m = height_m + 0.5 * (start_m_s + vertical_m_s) * dt_s;
+        let fall = if height_m < floor_m {
+            Fall {
+                height_m: floor_m,
+                vertical_m_s: from_positions_m_s(floor_m),
+                duration_s: duration_s + dt_s,
+            }
+        } else {
+            Fall {
+                height_m,
+                vertical_m_s,
+                duration_s: duration_s + dt_s,
+            }
+        };
+        self.root.fall = Some(fall);
+        fall.duration_s >= AIRBORNE_AFTER_S && fall.height_m - floor_m > AIRBORNE_CLEARANCE_M
     }
 
     /// Foot `f`'s module's angular velocity in the world this frame, rad/s.
@@ -654,7 +681,7 @@ impl Solver {
         let floor_rel = lowest[0].min(lowest[1]);
         let omega = [0, 1].map(|f| self.foot_omega(f));
         let motion = [0, 1].map(|f| self.foot_motion(f, omega[f], dt_s));
-        let airborne = self.root.started && self.advance_fall(dt_s);
+        let airborne = self.root.started && self.advance_fall(dt_s, -floor_rel);
         if airborne {
             // In the air no foot says anything of the root: it flies on the hips module.
             let shift = (self.root.velocity_m_s + self.hips_acceleration() * dt_s) * dt_s;
@@ -736,14 +763,9 @@ impl Solver {
             self.contacts = [true; 2];
         }
         // The lowest foot point is on the floor, or above it in the air.
-        let height_m = match self.root.fall.as_mut().filter(|_| airborne) {
-            Some(fall) if fall.height_m > -floor_rel => fall.height_m,
-            Some(fall) => {
-                fall.height_m = -floor_rel;
-                fall.vertical_m_s = fall.vertical_m_s.max(0.0);
-                -floor_rel
-            }
-            None => -floor_rel,
+        let height_m = match self.root.fall {
+            Some(fall) if airborne => fall.height_m,
+            _ => -floor_rel,
         };
         if self.root.started {
             self.root.vertical_m_s = (height_m - self.root.position_m.z) / dt_s;
