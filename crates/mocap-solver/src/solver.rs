@@ -681,7 +681,8 @@ impl Solver {
         let floor_rel = lowest[0].min(lowest[1]);
         let omega = [0, 1].map(|f| self.foot_omega(f));
         let motion = [0, 1].map(|f| self.foot_motion(f, omega[f], dt_s));
-        let airborne = self.root.started && self.advance_fall(dt_s, -floor_rel);
+        let was_started = self.root.started;
+        let airborne = was_started && self.advance_fall(dt_s, -floor_rel);
         if airborne {
             // In the air no foot says anything of the root: it flies on the hips module.
             let shift = (self.root.velocity_m_s + self.hips_acceleration() * dt_s) * dt_s;
@@ -767,7 +768,8 @@ impl Solver {
             Some(fall) if airborne => fall.height_m,
             _ => -floor_rel,
         };
-        if self.root.started {
+        // Not on the first frame: the root has just been placed.
+        if was_started {
             self.root.vertical_m_s = (height_m - self.root.position_m.z) / dt_s;
         }
         self.root.position_m.z = height_m;
