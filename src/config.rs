@@ -276,9 +276,9 @@ pub struct AvatarConfig {
     /// "Pivot"); default 2, 0 leaves the accelerometer out.
     #[serde(default = "default_pivot_accel_tolerance")]
     pub foot_pivot_accel_tolerance_m_s2: f32,
-    /// Root translation: the body is in the air while the hips module's specific force stays
-    /// under this and no foot module is stationary (docs/solver.md, "Flight"), g; default 0.3,
-    /// 0 keeps the lowest foot on the floor always.
+    /// Root translation: a fall begins when the hips module's specific force drops under this,
+    /// and the body is in the air once the fall lifts the feet off the floor (docs/solver.md,
+    /// "Flight"), g; default 0.3, 0 keeps the lowest foot on the floor always.
     #[serde(default = "default_airborne_below")]
     pub root_airborne_below_g: f32,
 }

@@ -169,10 +169,11 @@ pub struct ContactConfig {
     /// of the feet's proposed shift from the inertial prediction is taken only up to this bound.
     /// A stationary supporting foot is always followed exactly. Default 4; 0 = no bound.
     pub inertial_tolerance_m_s2: f32,
-    /// The body is in the air while the hips module's specific force stays under this (free
-    /// fall reads 0) and no foot module is stationary: the root then flies on the hips module's
-    /// acceleration, up and down as well, the feet saying nothing, and the lowest foot point may
-    /// leave the floor. g; default 0.3; 0 = never (the lowest foot is always on the floor).
+    /// A fall begins when the hips module's specific force drops under this (free fall reads 0)
+    /// while no foot module is stationary, and lasts while it stays under. The root's height is
+    /// then integrated from the hips module; once the fall has lifted the lowest foot point off
+    /// the floor the body is in the air: no foot supports it and the root flies on the hips
+    /// module's acceleration. g; default 0.3; 0 = never (the lowest foot is always on the floor).
     pub airborne_below_g: f32,
 }
 
