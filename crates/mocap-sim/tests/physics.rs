@@ -112,11 +112,11 @@ fn accelerometer_holds_gravity_and_motion() {
     // Hips, whose module lever is small, within a loose bound.
     for w in f.windows(3) {
         let m = w[1].module(BoneId::HIPS).unwrap();
-        let world = Quat::from(m.orientation) * Vec3::from(m.accel_g) * 9.806_65;
+        let world = Quat::from(m.orientation) * Vec3::from(m.accel_g) * STANDARD_GRAVITY_M_S2;
         let p = |k: usize| Vec3::from(w[k].part(BoneId::HIPS).position_m);
         let a = (p(2) - 2.0 * p(1) + p(0)) / (dt * dt);
         assert!(
-            (world - (a + Vec3::new(0.0, 0.0, 9.806_65))).length() < 1.5,
+            (world - (a + Vec3::new(0.0, 0.0, STANDARD_GRAVITY_M_S2))).length() < 1.5,
             "{world} vs {a}"
         );
     }

@@ -1,7 +1,9 @@
 //! The per-avatar solver: module samples in, the 59 body-part states out.
 
 use glam::{Quat, Vec3};
-use mocap_core::{BodyDimensions, BodyPartState, BoneId, DEPTH_FIRST, ModuleSample};
+use mocap_core::{
+    BodyDimensions, BodyPartState, BoneId, DEPTH_FIRST, ModuleSample, STANDARD_GRAVITY_M_S2,
+};
 
 use crate::calibration::{Stillness, compute, motion, motion_of};
 use crate::{
@@ -10,7 +12,6 @@ use crate::{
 
 const NO_SLOT: u8 = u8::MAX;
 const FEET: [BoneId; 2] = [BoneId::RIGHT_FOOT, BoneId::LEFT_FOOT];
-const STANDARD_GRAVITY_M_S2: f32 = 9.806_65;
 /// How far (as a fraction of the pivot choice's speed scale) the proposals of two supporting
 /// feet may part before only one of them is taken as planted.
 const PLANTED_AGREEMENT: f32 = 0.25;

@@ -4,13 +4,12 @@
 
 mod common;
 
-use common::{RATE_HZ, empty_parts, frame, frames_in, random_mountings};
+use common::{RATE_HZ, empty_parts, frame, frames_in, suit_and_solver};
 use glam::{DQuat, DVec3, Vec3};
-use mocap_core::{BodyDimensions, BoneId, DEFAULT_MODULE_LAYOUT};
-use mocap_sim::{Motion, Pose, VirtualSuit, leg_ik};
-use mocap_solver::{ContactConfig, Solver, SolverConfig};
+use mocap_core::{BodyDimensions, BoneId, STANDARD_GRAVITY_M_S2};
+use mocap_sim::{Motion, Pose, leg_ik};
+use mocap_solver::ContactConfig;
 
-const G_M_S2: f64 = 9.806_65;
 const HOLD_S: f64 = 2.0;
 /// The hips sink this far on bent knees before the jump and after the landing.
 const CROUCH_M: f64 = 0.12;
@@ -24,8 +23,12 @@ const RISE_S: f64 = 0.6;
 /// Standing after the jump.
 const AFTER_S: f64 = 1.0;
 
+fn g_m_s2() -> f64 {
+    f64::from(STANDARD_GRAVITY_M_S2)
+}
+
 fn flight_s() -> f64 {
-    2.0 * TAKE_OFF_M_S / G_M_S2
+    2.0 * TAKE_OFF_M_S / g_m_s2()
 }
 
 /// The quintic with position, velocity and acceleration `a` at 0 and `b` at `d_s`, at `t_s`.
@@ -104,12 +107,12 @@ impl Jump {
             (quintic(rest, crouched, CROUCH_S, t_s - HOLD_S), 0.0, 0.0)
         } else if t_s < up {
             let t = t_s - (up - PUSH_S);
-            let lift = quintic(crouched, [-dip, TAKE_OFF_M_S, -G_M_S2], PUSH_S, t);
+            let lift = quintic(crouched, [-dip, TAKE_OFF_M_S, -g_m_s2()], PUSH_S, t);
             let x = quintic([0.0; 3], [reach, FORWARD_M_S, 0.0], PUSH_S, t);
             (lift, x, 0.0)
         } else if t_s < down {
             let tau = t_s - up;
-            let lift = -dip + TAKE_OFF_M_S * tau - 0.5 * G_M_S2 * tau * tau;
+            let lift = -dip + TAKE_OFF_M_S * tau - 0.5 * g_m_s2() * tau * tau;
             let x = reach + FORWARD_M_S * tau;
             // The feet leave and land at rest in the world: relative to the hips they move back
             // at the hips' speed at both ends, swinging forward in between.
@@ -122,7 +125,7 @@ impl Jump {
             (lift, x, x + relative)
         } else if t_s < down + LAND_S {
             let t = t_s - down;
-            let lift = quintic([-dip, -TAKE_OFF_M_S, -G_M_S2], crouched, LAND_S, t);
+            let lift = quintic([-dip, -TAKE_OFF_M_S, -g_m_s2()], crouched, LAND_S, t);
             let x = quintic(
                 [air_x - reach, FORWARD_M_S, 0.0],
                 [air_x, 0.0, 0.0],
@@ -178,24 +181,12 @@ impl Motion for Jump {
 /// end, m.
 fn jump_errors(contact: ContactConfig) -> (f32, f32, f32) {
     let dims = BodyDimensions::default();
-    let layout = DEFAULT_MODULE_LAYOUT.to_vec();
     let motion = Jump {
         hips_z_m: f64::from(dims.offset(BoneId::HIPS).z),
         thigh_m: f64::from(dims.segment_length(BoneId::LEFT_LEG)),
         shank_m: f64::from(dims.segment_length(BoneId::LEFT_FOOT)),
     };
-    let suit = VirtualSuit::new(
-        motion,
-        dims.clone(),
-        layout.clone(),
-        &random_mountings(layout.len(), 5),
-    );
-    let config = SolverConfig {
-        contact,
-        ..SolverConfig::default()
-    };
-    #[allow(clippy::cast_possible_truncation, reason = "a small rate")]
-    let mut solver = Solver::new(dims, &layout, RATE_HZ as f32, config).unwrap();
+    let (suit, mut solver) = suit_and_solver(motion, contact, 5);
     let mut out = empty_parts();
     let (mut offset, mut worst_z_m, mut worst_xy_m) = (None::<Vec3>, 0.0f32, 0.0f32);
     let mut end_error_m = 0.0;
@@ -219,7 +210,7 @@ fn jump_errors(contact: ContactConfig) -> (f32, f32, f32) {
 
 #[test]
 fn a_jump_leaves_the_floor_and_flies_on_the_hips_module() {
-    let apex_m = TAKE_OFF_M_S * TAKE_OFF_M_S / (2.0 * G_M_S2);
+    let apex_m = TAKE_OFF_M_S * TAKE_OFF_M_S / (2.0 * g_m_s2());
     let (z_m, xy_m, end_m) = jump_errors(ContactConfig::default());
     eprintln!(
         "apex {apex_m:.3} m: worst height error {z_m:.4} m, horizontal {xy_m:.4} m, at the end \

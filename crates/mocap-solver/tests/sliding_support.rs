@@ -6,11 +6,11 @@
 
 mod common;
 
-use common::{RATE_HZ, empty_parts, frame, frames_in, random_mountings, smoothstep};
+use common::{RATE_HZ, empty_parts, frame, frames_in, smoothstep, suit_and_solver};
 use glam::{DQuat, DVec3, Vec2, Vec3};
-use mocap_core::{BodyDimensions, BoneId, DEFAULT_MODULE_LAYOUT};
-use mocap_sim::{Motion, Pose, VirtualSuit};
-use mocap_solver::{ContactConfig, Solver, SolverConfig};
+use mocap_core::{BodyDimensions, BoneId};
+use mocap_sim::{Motion, Pose};
+use mocap_solver::ContactConfig;
 
 const HOLD_S: f64 = 2.0;
 const LIFT_S: f64 = 1.0;
@@ -56,24 +56,12 @@ impl Motion for SlidingTurn {
 /// Horizontal travel of the solved hips from just before the turn to the end, m.
 fn hips_travel_m(contact: ContactConfig) -> f32 {
     let dims = BodyDimensions::default();
-    let layout = DEFAULT_MODULE_LAYOUT.to_vec();
     let motion = SlidingTurn {
         leg_m: f64::from(dims.segment_length(BoneId::LEFT_LEG))
             + f64::from(dims.segment_length(BoneId::LEFT_FOOT)),
         hip_z_m: f64::from(dims.offset(BoneId::HIPS).z),
     };
-    let suit = VirtualSuit::new(
-        motion,
-        dims.clone(),
-        layout.clone(),
-        &random_mountings(layout.len(), 5),
-    );
-    let config = SolverConfig {
-        contact,
-        ..SolverConfig::default()
-    };
-    #[allow(clippy::cast_possible_truncation, reason = "a small rate")]
-    let mut solver = Solver::new(dims, &layout, RATE_HZ as f32, config).unwrap();
+    let (suit, mut solver) = suit_and_solver(motion, contact, 5);
     let mut out = empty_parts();
     let mut start: Option<Vec2> = None;
     let mut travel = f32::NAN;

@@ -3,8 +3,12 @@
 #![allow(dead_code, reason = "each test file uses a part of the helpers")]
 
 use glam::{DQuat, DVec3, Quat};
-use mocap_core::{AvatarId, BodyDimensions, BodyPartState, BoneId, CaptureTime, Frame, FrameId};
+use mocap_core::{
+    AvatarId, BodyDimensions, BodyPartState, BoneId, CaptureTime, DEFAULT_MODULE_LAYOUT, Frame,
+    FrameId,
+};
 use mocap_sim::{Motion, Pose, VirtualSuit};
+use mocap_solver::{ContactConfig, Solver, SolverConfig};
 
 pub(crate) const RATE_HZ: f64 = 120.0;
 
@@ -89,4 +93,28 @@ pub(crate) fn angle_deg(a: Quat, b: Quat) -> f32 {
 
 pub(crate) fn empty_parts() -> [BodyPartState; BoneId::COUNT] {
     [BodyPartState::default(); BoneId::COUNT]
+}
+
+/// The suit playing `motion` on the default body with the default layout and the mountings of
+/// `seed`, and a solver for it with these contact settings (the other settings default).
+pub(crate) fn suit_and_solver<M: Motion>(
+    motion: M,
+    contact: ContactConfig,
+    seed: u64,
+) -> (VirtualSuit<M>, Solver) {
+    let dims = BodyDimensions::default();
+    let layout = DEFAULT_MODULE_LAYOUT.to_vec();
+    let suit = VirtualSuit::new(
+        motion,
+        dims.clone(),
+        layout.clone(),
+        &random_mountings(layout.len(), seed),
+    );
+    let config = SolverConfig {
+        contact,
+        ..SolverConfig::default()
+    };
+    #[allow(clippy::cast_possible_truncation, reason = "a small rate")]
+    let solver = Solver::new(dims, &layout, RATE_HZ as f32, config).unwrap();
+    (suit, solver)
 }
