@@ -1016,7 +1016,8 @@ impl std::str::FromStr for BvhUnits {
 /// Between frames the motion is a cubic Hermite curve, C¹ in the rotations (cumulative form on
 /// the unit quaternions, Catmull-Rom tangents) and in the root position, so the virtual suit's
 /// angular rates and accelerations are meaningful. Before the clip: `hold_s` seconds in the
-/// hold pose, blending over the last `blend_s` of them into the first frame; clip frame `k` is
+/// hold pose, blending over the last `blend_s` of them into the first frame, where the parts
+/// turn at the clip's own pace (one-sided tangents) and the root is at rest; clip frame `k` is
 /// at `clip_start_s() + k · frame_time_s`, where `clip_start_s` is the hold rounded to a whole
 /// number of frames. After the last frame the clip holds it. The modules sense the same curve
 /// through frames low-passed at [`BvhOptions::smoothing_hz`] ([`Motion::sensed_pose`]).
@@ -1079,11 +1080,6 @@ fn chain_end(bvh: &Bvh, joint: usize, rest: &[DVec3]) -> Option<DVec3> {
             return (p.distance(rest[joint]) > 1e-9).then_some(p);
         }
     }
-}
-
-fn smoothstep(s: f64) -> f64 {
-    let s = s.clamp(0.0, 1.0);
-    s * s * (3.0 - 2.0 * s)
 }
 
 fn shortest(q: DQuat) -> DQuat {
@@ -1440,17 +1436,18 @@ impl BvhMotion {
             dimensions.foot_sole =
                 FootSole::new(ankle_height_m as f32, -model.heel_m.x, ball_ahead_m);
         }
+        let blend_s = options.blend_s.clamp(0.0, clip_start_s);
+        let hold_root_m = DVec3::new(
+            0.0,
+            0.0,
+            offsets[BoneId::HIPS.index()].z - f64::from(defaults.ankle_height_m()) + ankle_height_m,
+        );
         Ok(Self {
             frame_time_s: bvh.frame_time_s,
             clip_start_s,
-            blend_s: options.blend_s.clamp(0.0, clip_start_s),
+            blend_s,
             hold: options.hold_pose.local_rotations(),
-            hold_root_m: DVec3::new(
-                0.0,
-                0.0,
-                offsets[BoneId::HIPS.index()].z - f64::from(defaults.ankle_height_m())
-                    + ankle_height_m,
-            ),
+            hold_root_m,
             frames,
             sensed,
             dimensions,
@@ -1558,14 +1555,28 @@ impl BvhMotion {
                 local_rotations: self.hold,
             };
         }
-        let w = smoothstep((t_s - blend_start) / self.blend_s);
-        let first = frames.pose(0.0, self.frame_time_s);
+        // From rest in the hold into frame 0, the parts turning at the clip's own pace there
+        // (the same Hermite curve, its end tangents scaled from per frame to per blend).
+        let s = ((t_s - blend_start) / self.blend_s).clamp(0.0, 1.0);
+        let per_blend = self.blend_s / self.frame_time_s;
         let mut q = self.hold;
-        for (h, c) in q.iter_mut().zip(first.local_rotations.iter()) {
-            *h = h.slerp(*c, w).normalize();
+        for (i, h) in q.iter_mut().enumerate() {
+            *h = hermite_rotation(
+                *h,
+                DVec3::ZERO,
+                frames.local[0][i],
+                frames.tangents[0][i] * per_blend,
+                s,
+            );
         }
         Pose {
-            root_position_m: self.hold_root_m.lerp(first.root_position_m, w),
+            root_position_m: hermite(
+                self.hold_root_m,
+                DVec3::ZERO,
+                frames.roots_m[0],
+                frames.root_tangent_m(0) * per_blend,
+                s,
+            ),
             local_rotations: q,
         }
     }
@@ -1594,18 +1605,35 @@ impl ClipFrames {
     fn new(local: Vec<[DQuat; BoneId::COUNT]>, roots_m: Vec<DVec3>) -> Self {
         let n_frames = local.len();
         let mut tangents = vec![[DVec3::ZERO; BoneId::COUNT]; n_frames];
-        for k in 1..n_frames.saturating_sub(1) {
+        for k in 0..n_frames.saturating_sub(1) {
             for i in 0..BoneId::COUNT {
                 let q = local[k][i];
                 let ahead = shortest(q.inverse() * local[k + 1][i]).to_scaled_axis();
-                let behind = shortest(q.inverse() * local[k - 1][i]).to_scaled_axis();
-                tangents[k][i] = 0.5 * (ahead - behind);
+                // One-sided at frame 0: the parts start the clip at its own pace.
+                tangents[k][i] = if k == 0 {
+                    ahead
+                } else {
+                    let behind = shortest(q.inverse() * local[k - 1][i]).to_scaled_axis();
+                    0.5 * (ahead - behind)
+                };
             }
         }
         Self {
             local,
             tangents,
             roots_m,
+        }
+    }
+
+    /// The root's tangent at frame `j`, m per frame: Catmull-Rom inside, zero at the clip's ends.
+    /// The root starts at rest: a body already moving at frame 0 would have to skate its feet
+    /// through the blend, and a solver rightly holds a foot that bears weight.
+    fn root_tangent_m(&self, j: usize) -> DVec3 {
+        let last = self.roots_m.len().saturating_sub(1);
+        if j == 0 || j >= last {
+            DVec3::ZERO
+        } else {
+            0.5 * (self.roots_m[j + 1] - self.roots_m[j - 1])
         }
     }
 
@@ -1622,40 +1650,51 @@ impl ClipFrames {
         let s = (f - k as f64).clamp(0.0, 1.0);
         let k1 = (k + 1).min(last);
         let mut q = [DQuat::IDENTITY; BoneId::COUNT];
-        let (b1, b2, b3) = (1.0 - (1.0 - s).powi(3), s * s * (3.0 - 2.0 * s), s * s * s);
         for (i, out) in q.iter_mut().enumerate() {
-            let q0 = self.local[k][i];
-            let q3 = self.local[k1][i];
-            let w1 = self.tangents[k][i] / 3.0;
-            let w3 = self.tangents[k1][i] / 3.0;
-            let q1 = q0 * DQuat::from_scaled_axis(w1);
-            let q2 = q3 * DQuat::from_scaled_axis(-w3);
-            let w2 = shortest(q1.inverse() * q2).to_scaled_axis();
-            *out = (q0
-                * DQuat::from_scaled_axis(w1 * b1)
-                * DQuat::from_scaled_axis(w2 * b2)
-                * DQuat::from_scaled_axis(w3 * b3))
-            .normalize();
+            *out = hermite_rotation(
+                self.local[k][i],
+                self.tangents[k][i],
+                self.local[k1][i],
+                self.tangents[k1][i],
+                s,
+            );
         }
-        // Cubic Hermite on the root with Catmull-Rom tangents (zero at the clip's ends).
-        let tangent = |j: usize| {
-            if j == 0 || j >= last {
-                DVec3::ZERO
-            } else {
-                0.5 * (self.roots_m[j + 1] - self.roots_m[j - 1])
-            }
-        };
-        let (p0, p1, m0, m1) = (self.roots_m[k], self.roots_m[k1], tangent(k), tangent(k1));
-        let (s2, s3) = (s * s, s * s * s);
-        let root = p0 * (2.0 * s3 - 3.0 * s2 + 1.0)
-            + m0 * (s3 - 2.0 * s2 + s)
-            + p1 * (3.0 * s2 - 2.0 * s3)
-            + m1 * (s3 - s2);
         Pose {
-            root_position_m: root,
+            root_position_m: hermite(
+                self.roots_m[k],
+                self.root_tangent_m(k),
+                self.roots_m[k1],
+                self.root_tangent_m(k1),
+                s,
+            ),
             local_rotations: q,
         }
     }
+}
+
+/// The cubic Hermite curve from `p0` (tangent `m0`) to `p1` (tangent `m1`) at `s` in 0..=1,
+/// tangents per unit of `s`.
+fn hermite(p0: DVec3, m0: DVec3, p1: DVec3, m1: DVec3, s: f64) -> DVec3 {
+    let (s2, s3) = (s * s, s * s * s);
+    p0 * (2.0 * s3 - 3.0 * s2 + 1.0)
+        + m0 * (s3 - 2.0 * s2 + s)
+        + p1 * (3.0 * s2 - 2.0 * s3)
+        + m1 * (s3 - s2)
+}
+
+/// The same curve on the unit quaternions, in cumulative form (Kim, Kim and Shin, 1995): from
+/// `q0` to `q1` with angular tangents `w0` and `w1` (rotation vectors in each end's own frame,
+/// per unit of `s`).
+fn hermite_rotation(q0: DQuat, w0: DVec3, q1: DQuat, w1: DVec3, s: f64) -> DQuat {
+    let (b1, b2, b3) = (1.0 - (1.0 - s).powi(3), s * s * (3.0 - 2.0 * s), s * s * s);
+    let (w1_3, w3_3) = (w0 / 3.0, w1 / 3.0);
+    let c1 = q0 * DQuat::from_scaled_axis(w1_3);
+    let c2 = q1 * DQuat::from_scaled_axis(-w3_3);
+    let w2 = shortest(c1.inverse() * c2).to_scaled_axis();
+    (q0 * DQuat::from_scaled_axis(w1_3 * b1)
+        * DQuat::from_scaled_axis(w2 * b2)
+        * DQuat::from_scaled_axis(w3_3 * b3))
+    .normalize()
 }
 
 /// Passes a clip's frames (local rotations, kept in one hemisphere from frame to frame, and

@@ -548,3 +548,37 @@ fn smoothing_leaves_a_smooth_clip_and_one_too_coarse_for_its_cutoff_as_they_are(
         assert_eq!(sensed.local_rotations, truth.local_rotations, "frame {k}");
     }
 }
+
+#[test]
+fn the_blend_meets_a_clip_that_starts_moving_at_its_own_pace() {
+    // The first hip joint turns 0.6° a frame at 100 Hz (1.05 rad/s) from frame 0; the root walks
+    // 1 cm a frame.
+    let frames: Vec<String> = (0..20)
+        .map(|k| {
+            let mut values = vec![0.0, 0.95, 0.01 * f64::from(k), 0.0, 0.0, 0.0];
+            values.extend(std::iter::repeat_n(0.0, 27));
+            values[7] = 0.6 * f64::from(k);
+            let text: Vec<String> = values.iter().map(f64::to_string).collect();
+            text.join(" ")
+        })
+        .collect();
+    let bvh = Bvh::parse(&clip_with_frames(&frames)).unwrap();
+    let motion = BvhMotion::new(&bvh, &JointMap::cmu(), BvhOptions::default()).unwrap();
+    let thigh = BoneId::LEFT_UP_LEG.index();
+    let rate_rad_s = |t_s: f64| {
+        let h = 1e-4;
+        let (a, b) = (motion.pose(t_s), motion.pose(t_s + h));
+        a.local_rotations[thigh].angle_between(b.local_rotations[thigh]) / h
+    };
+    let clip_rate = 0.6f64.to_radians() / 0.01;
+    let start = motion.clip_start_s();
+    // The thigh arrives at frame 0 turning at the clip's rate and goes on at it, no jolt.
+    for t_s in [start - 0.002, start + 0.001, start + 0.005, start + 0.015] {
+        let rate = rate_rad_s(t_s);
+        assert!((rate - clip_rate).abs() < 0.05 * clip_rate, "{t_s}: {rate}");
+    }
+    // The blend starts from rest, and the root starts the clip at rest.
+    assert!(rate_rad_s(start - BvhOptions::default().blend_s + 1e-3) < 0.02 * clip_rate);
+    let root = |t_s: f64| motion.pose(t_s).root_position_m;
+    assert!((root(start + 1e-4) - root(start)).length() / 1e-4 < 0.05);
+}
