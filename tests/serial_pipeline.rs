@@ -110,7 +110,8 @@ async fn frames_arrive_one_by_one_and_survive_unplug_and_replug() {
         dims,
         layout.clone(),
         &random_mountings(layout.len(), 7),
-    );
+    )
+    .with_reading_period(1.0 / 100.0);
     let gyro_of = |f: &pb::Frame| -> Vec<[f32; 3]> {
         f.modules
             .iter()

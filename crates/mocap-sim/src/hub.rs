@@ -59,6 +59,8 @@ impl<M: Motion> VirtualHub<M> {
     /// A hub for `suit`, idle until a host sends START.
     #[must_use]
     pub fn new(suit: VirtualSuit<M>, options: HubOptions) -> Self {
+        // Each reading is the mean over the hub's sample period, as a MEMS sensor's output is.
+        let suit = suit.with_reading_period(1.0 / f64::from(options.rate_hz));
         let modules = suit.layout().len();
         let noise = SensorNoise::new(options.noise, modules, options.rate_hz, options.seed);
         Self {

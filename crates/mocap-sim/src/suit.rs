@@ -10,6 +10,10 @@ use crate::{Motion, Pose};
 // for f64 round-off in the second difference (~1e-10 m/s² here).
 const H_S: f64 = 1e-3;
 
+// Instants a reading averages over its sample period: enough that a limb's fastest turns (tens of
+// rad/s at 120 Hz) average as the sensor's own fast sampling would.
+const READING_SUBSAMPLES: usize = 8;
+
 /// A virtual suit: a motion on an avatar of given dimensions, with modules on `layout` mounted
 /// at fixed rotations.
 #[derive(Debug, Clone)]
@@ -21,6 +25,8 @@ pub struct VirtualSuit<M> {
     // The modules' parts and their ancestors, parents first: all the kinematics the module
     // signals need (for the 17-module layout about a third of the 59 parts; no finger).
     module_chain: Vec<BoneId>,
+    // The period each reading averages over, s (0: the signals at the instant).
+    reading_period_s: f64,
 }
 
 /// Fixed mounting rotations for a layout (module frame relative to its part's frame): each module
@@ -93,7 +99,22 @@ impl<M: Motion> VirtualSuit<M> {
             layout,
             mountings,
             module_chain,
+            reading_period_s: 0.0,
         }
+    }
+
+    /// The suit with each module's angular rate and specific force read as their means over the
+    /// `period_s` before the sample instant (its orientation stays the instant's), as a MEMS
+    /// sensor's decimation filter averages its fast internal sampling down to the output rate.
+    /// A period of 0 (the default) reads the signals at the instant.
+    #[must_use]
+    pub fn with_reading_period(mut self, period_s: f64) -> Self {
+        self.reading_period_s = if period_s.is_finite() {
+            period_s.max(0.0)
+        } else {
+            0.0
+        };
+        self
     }
 
     /// The modules' body parts.
@@ -201,14 +222,27 @@ impl<M: Motion> VirtualSuit<M> {
     /// modules' parts and their ancestors are posed).
     pub fn module_samples(&self, t_s: f64, out: &mut Vec<ModuleSample>) {
         let chain = &self.module_chain;
-        let before = self.kinematics(t_s - H_S, chain, true);
         let now = self.kinematics(t_s, chain, true);
-        let after = self.kinematics(t_s + H_S, chain, true);
-        self.push_modules([&before, &now, &after], out);
-    }
-
-    /// Module signals from the kinematics `H_S` before, at and `H_S` after the instant.
-    fn push_modules(&self, [before, now, after]: [&Kinematics; 3], out: &mut Vec<ModuleSample>) {
+        // Kinematics on a grid h/2 apart back from the instant: reading j is taken at grid point
+        // 2j + 1 from its neighbours (one reading at the instant when there is no period).
+        let (readings, h) = if self.reading_period_s > 0.0 {
+            (
+                READING_SUBSAMPLES,
+                self.reading_period_s / READING_SUBSAMPLES as f64,
+            )
+        } else {
+            (1, 2.0 * H_S)
+        };
+        let grid: Vec<Kinematics> = (0..=2 * readings)
+            .map(|g| {
+                let offset_s = if readings == 1 {
+                    (1.0 - g as f64) * H_S
+                } else {
+                    -(g as f64) * 0.5 * h
+                };
+                self.kinematics(t_s + offset_s, chain, true)
+            })
+            .collect();
         let gravity_m_s2 = DVec3::new(0.0, 0.0, -f64::from(STANDARD_GRAVITY_M_S2));
         out.extend(
             self.layout
@@ -223,22 +257,30 @@ impl<M: Motion> VirtualSuit<M> {
                             k.positions[i] + k.orientations[i] * lever,
                         )
                     };
-                    let ((q0, p0), (q1, p1), (q2, p2)) = (at(before), at(now), at(after));
-                    // Body-frame angular velocity: q(t+h) = q(t-h) · exp(ω·2h).
-                    let delta = (q0.conjugate() * q2).normalize();
-                    let delta = if delta.w < 0.0 { -delta } else { delta };
-                    let gyro = delta.xyz()
-                        * (2.0 * delta.w.clamp(-1.0, 1.0).acos()
-                            / delta.xyz().length().max(1e-300))
-                        / (2.0 * H_S);
-                    let accel_world = (p2 - 2.0 * p1 + p0) / (H_S * H_S);
-                    let specific_force = q1.conjugate() * (accel_world - gravity_m_s2);
+                    let (mut gyro, mut force) = (DVec3::ZERO, DVec3::ZERO);
+                    for j in 0..readings {
+                        // Grid points run back in time: `ahead` is the later one.
+                        let (ahead, mid, behind) =
+                            (at(&grid[2 * j]), at(&grid[2 * j + 1]), at(&grid[2 * j + 2]));
+                        let half_s = 0.5 * h;
+                        // Body-frame angular velocity: q(t+h/2) = q(t-h/2) · exp(ω·h).
+                        let delta = (behind.0.conjugate() * ahead.0).normalize();
+                        let delta = if delta.w < 0.0 { -delta } else { delta };
+                        gyro += delta.xyz()
+                            * (2.0 * delta.w.clamp(-1.0, 1.0).acos()
+                                / delta.xyz().length().max(1e-300))
+                            / (2.0 * half_s);
+                        let accel_world = (ahead.1 - 2.0 * mid.1 + behind.1) / (half_s * half_s);
+                        force += mid.0.conjugate() * (accel_world - gravity_m_s2);
+                    }
+                    let n = readings as f64;
+                    let (q, _) = at(&now);
                     ModuleSample {
-                        orientation: q1.as_quat().normalize().into(),
+                        orientation: q.as_quat().normalize().into(),
                         accel_g: Vector3::from(
-                            (specific_force / f64::from(STANDARD_GRAVITY_M_S2)).as_vec3(),
+                            (force / n / f64::from(STANDARD_GRAVITY_M_S2)).as_vec3(),
                         ),
-                        gyro_rad_s: Vector3::from(gyro.as_vec3()),
+                        gyro_rad_s: Vector3::from((gyro / n).as_vec3()),
                         bone,
                         valid: true,
                     }

@@ -182,3 +182,37 @@ fn accelerometer_integrates_to_the_modules_path() {
         );
     }
 }
+
+#[test]
+fn readings_averaged_over_the_period_integrate_to_the_next_orientation() {
+    // A reading averaged over the period before its instant carries that period's turn: one
+    // step from the last orientation lands on this one (to 0.0003° here), where the instant's own
+    // rate, the rate at the period's end, misses by up to 0.2° on this walk.
+    let step_error_deg = |s: &VirtualSuit<ProceduralMotion>| {
+        let frames: Vec<Frame> = (0..600u64)
+            .map(|k| {
+                #[allow(clippy::cast_precision_loss, reason = "small test counts")]
+                let t = k as f64 / RATE_HZ;
+                s.sample(AvatarId(0), FrameId(k), CaptureTime(0), t)
+            })
+            .collect();
+        let mut worst = 0.0f32;
+        for w in frames.windows(2) {
+            for (m0, m1) in w[0].modules.iter().zip(&w[1].modules) {
+                let step = Quat::from_scaled_axis(Vec3::from(m1.gyro_rad_s) * DT_S);
+                let predicted = Quat::from(m0.orientation) * step;
+                let q1 = Quat::from(m1.orientation);
+                let err = 2.0 * (predicted.conjugate() * q1).xyz().length().asin();
+                worst = worst.max(err.to_degrees());
+            }
+        }
+        worst
+    };
+    let averaged = step_error_deg(&suit().with_reading_period(1.0 / RATE_HZ));
+    let instant = step_error_deg(&suit());
+    assert!(averaged < 0.002, "averaged: {averaged}°");
+    assert!(
+        averaged < 0.05 * instant,
+        "averaged {averaged}° against {instant}°"
+    );
+}

@@ -190,7 +190,8 @@ fn evaluate(path: &PathBuf, args: &Args) -> Result<MotionScore, String> {
     )]
     let first_clip_frame = (motion.clip_start_s() * rate_hz).round() as u64;
     let total = first_clip_frame + motion.frame_count() as u64;
-    let suit = VirtualSuit::new(motion, dims.clone(), layout.clone(), &mountings);
+    let suit = VirtualSuit::new(motion, dims.clone(), layout.clone(), &mountings)
+        .with_reading_period(1.0 / rate_hz);
     #[allow(
         clippy::cast_possible_truncation,
         reason = "clip rates are tens to hundreds of hertz"
