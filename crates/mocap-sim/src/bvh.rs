@@ -1687,13 +1687,14 @@ fn hermite(p0: DVec3, m0: DVec3, p1: DVec3, m1: DVec3, s: f64) -> DVec3 {
 /// per unit of `s`).
 fn hermite_rotation(q0: DQuat, w0: DVec3, q1: DQuat, w1: DVec3, s: f64) -> DQuat {
     let (b1, b2, b3) = (1.0 - (1.0 - s).powi(3), s * s * (3.0 - 2.0 * s), s * s * s);
-    let (w1_3, w3_3) = (w0 / 3.0, w1 / 3.0);
-    let c1 = q0 * DQuat::from_scaled_axis(w1_3);
-    let c2 = q1 * DQuat::from_scaled_axis(-w3_3);
-    let w2 = shortest(c1.inverse() * c2).to_scaled_axis();
-    (q0 * DQuat::from_scaled_axis(w1_3 * b1)
-        * DQuat::from_scaled_axis(w2 * b2)
-        * DQuat::from_scaled_axis(w3_3 * b3))
+    // The Bézier control rotations a third of each tangent in from its end.
+    let (leave, arrive) = (w0 / 3.0, w1 / 3.0);
+    let c1 = q0 * DQuat::from_scaled_axis(leave);
+    let c2 = q1 * DQuat::from_scaled_axis(-arrive);
+    let between = shortest(c1.inverse() * c2).to_scaled_axis();
+    (q0 * DQuat::from_scaled_axis(leave * b1)
+        * DQuat::from_scaled_axis(between * b2)
+        * DQuat::from_scaled_axis(arrive * b3))
     .normalize()
 }
 

@@ -56,7 +56,8 @@ pub struct VirtualHub<M> {
 }
 
 impl<M: Motion> VirtualHub<M> {
-    /// A hub for `suit`, idle until a host sends START.
+    /// A hub for `suit`, idle until a host sends START. Its modules read means over the hub's
+    /// sample period ([`VirtualSuit::with_reading_period`], replacing any period `suit` had).
     #[must_use]
     pub fn new(suit: VirtualSuit<M>, options: HubOptions) -> Self {
         // Each reading is the mean over the hub's sample period, as a MEMS sensor's output is.

@@ -27,7 +27,8 @@
 //!
 //! Derivatives are central differences in `f64` over ±1 ms of the motion, which is smooth, so
 //! the signals agree with the states to well below sensor noise (with a clip's smoothing, with
-//! the smoothed states).
+//! the smoothed states). A hub's modules read means over its sample period instead, from eight
+//! such differences across it ([`VirtualSuit::with_reading_period`]).
 //!
 //! [`Frame`]: mocap_core::Frame
 

@@ -6,9 +6,13 @@ use mocap_core::{
 
 use crate::{Motion, Pose};
 
-// Half-width of the central differences: small enough for the motion's curvature, large enough
-// for f64 round-off in the second difference (~1e-10 m/s² here).
+// Half-width of the central differences of an instant's signals and velocities: small enough for
+// the motion's curvature, large enough for f64 round-off in the second difference (~1e-10 m/s²).
 const H_S: f64 = 1e-3;
+
+// Shortest reading period averaged over; below it a reading is the instant's (the half-steps of
+// its differences would near f64 round-off). 0.1 ms is a 10 kHz output rate.
+const MIN_READING_PERIOD_S: f64 = 1e-4;
 
 // Instants a reading averages over its sample period: enough that a limb's fastest turns (tens of
 // rad/s at 120 Hz) average as the sensor's own fast sampling would.
@@ -106,11 +110,11 @@ impl<M: Motion> VirtualSuit<M> {
     /// The suit with each module's angular rate and specific force read as their means over the
     /// `period_s` before the sample instant (its orientation stays the instant's), as a MEMS
     /// sensor's decimation filter averages its fast internal sampling down to the output rate.
-    /// A period of 0 (the default) reads the signals at the instant.
+    /// A period of 0 (the default), or one under 0.1 ms, reads the signals at the instant.
     #[must_use]
     pub fn with_reading_period(mut self, period_s: f64) -> Self {
-        self.reading_period_s = if period_s.is_finite() {
-            period_s.max(0.0)
+        self.reading_period_s = if period_s.is_finite() && period_s >= MIN_READING_PERIOD_S {
+            period_s
         } else {
             0.0
         };
@@ -217,74 +221,89 @@ impl<M: Motion> VirtualSuit<M> {
         }
     }
 
-    /// The modules' exact signals `t_s` seconds into the motion, in layout order, appended to
+    /// The modules' signals `t_s` seconds into the motion (at the instant, or averaged over the
+    /// reading period before it: [`VirtualSuit::with_reading_period`]), in layout order, appended to
     /// `out`: the `modules` of [`VirtualSuit::sample`], without the body parts (only the
     /// modules' parts and their ancestors are posed).
     pub fn module_samples(&self, t_s: f64, out: &mut Vec<ModuleSample>) {
         let chain = &self.module_chain;
-        let now = self.kinematics(t_s, chain, true);
-        // Kinematics on a grid h/2 apart back from the instant: reading j is taken at grid point
-        // 2j + 1 from its neighbours (one reading at the instant when there is no period).
-        let (readings, h) = if self.reading_period_s > 0.0 {
-            (
-                READING_SUBSAMPLES,
-                self.reading_period_s / READING_SUBSAMPLES as f64,
-            )
+        // Reading j is taken h/2 either side of `latest - (j + 1/2)·h`: with a period the
+        // readings tile it back from the instant; without, one reading ±H_S about the instant.
+        #[allow(clippy::cast_precision_loss, reason = "a handful of readings")]
+        let (readings, h_s, latest_s) = if self.reading_period_s > 0.0 {
+            let h_s = self.reading_period_s / READING_SUBSAMPLES as f64;
+            (READING_SUBSAMPLES, h_s, t_s)
         } else {
-            (1, 2.0 * H_S)
+            (1, 2.0 * H_S, t_s + H_S)
         };
-        let grid: Vec<Kinematics> = (0..=2 * readings)
-            .map(|g| {
-                let offset_s = if readings == 1 {
-                    (1.0 - g as f64) * H_S
-                } else {
-                    -(g as f64) * 0.5 * h
-                };
-                self.kinematics(t_s + offset_s, chain, true)
-            })
-            .collect();
-        let gravity_m_s2 = DVec3::new(0.0, 0.0, -f64::from(STANDARD_GRAVITY_M_S2));
+        let half_s = 0.5 * h_s;
+        let mut gyro_sum = [DVec3::ZERO; BoneId::COUNT];
+        let mut force_sum = [DVec3::ZERO; BoneId::COUNT];
+        // Three kinematics at a time, back in time: the one behind a reading is ahead of the next.
+        let mut ahead = self.kinematics(latest_s, chain, true);
+        let mut instant = (readings > 1).then_some(ahead.orientations);
+        for j in 0..readings {
+            #[allow(clippy::cast_precision_loss, reason = "a handful of readings")]
+            let mid_s = latest_s - (j as f64 + 0.5) * h_s;
+            let mid = self.kinematics(mid_s, chain, true);
+            let behind = self.kinematics(mid_s - half_s, chain, true);
+            for (&bone, &mounting) in self.layout.iter().zip(&self.mountings) {
+                let (gyro, force) =
+                    self.module_signals(bone, mounting, [&behind, &mid, &ahead], half_s);
+                gyro_sum[bone.index()] += gyro;
+                force_sum[bone.index()] += force;
+            }
+            instant.get_or_insert(mid.orientations);
+            ahead = behind;
+        }
+        let orientations = instant.unwrap_or(ahead.orientations);
+        #[allow(clippy::cast_precision_loss, reason = "a handful of readings")]
+        let n = readings as f64;
         out.extend(
             self.layout
                 .iter()
                 .zip(&self.mountings)
                 .map(|(&bone, &mounting)| {
                     let i = bone.index();
-                    let lever = self.module_lever_m(bone);
-                    let at = |k: &Kinematics| {
-                        (
-                            k.orientations[i] * mounting,
-                            k.positions[i] + k.orientations[i] * lever,
-                        )
-                    };
-                    let (mut gyro, mut force) = (DVec3::ZERO, DVec3::ZERO);
-                    for j in 0..readings {
-                        // Grid points run back in time: `ahead` is the later one.
-                        let (ahead, mid, behind) =
-                            (at(&grid[2 * j]), at(&grid[2 * j + 1]), at(&grid[2 * j + 2]));
-                        let half_s = 0.5 * h;
-                        // Body-frame angular velocity: q(t+h/2) = q(t-h/2) · exp(ω·h).
-                        let delta = (behind.0.conjugate() * ahead.0).normalize();
-                        let delta = if delta.w < 0.0 { -delta } else { delta };
-                        gyro += delta.xyz()
-                            * (2.0 * delta.w.clamp(-1.0, 1.0).acos()
-                                / delta.xyz().length().max(1e-300))
-                            / (2.0 * half_s);
-                        let accel_world = (ahead.1 - 2.0 * mid.1 + behind.1) / (half_s * half_s);
-                        force += mid.0.conjugate() * (accel_world - gravity_m_s2);
-                    }
-                    let n = readings as f64;
-                    let (q, _) = at(&now);
                     ModuleSample {
-                        orientation: q.as_quat().normalize().into(),
+                        orientation: (orientations[i] * mounting).as_quat().normalize().into(),
                         accel_g: Vector3::from(
-                            (force / n / f64::from(STANDARD_GRAVITY_M_S2)).as_vec3(),
+                            (force_sum[i] / n / f64::from(STANDARD_GRAVITY_M_S2)).as_vec3(),
                         ),
-                        gyro_rad_s: Vector3::from((gyro / n).as_vec3()),
+                        gyro_rad_s: Vector3::from((gyro_sum[i] / n).as_vec3()),
                         bone,
                         valid: true,
                     }
                 }),
         );
+    }
+
+    /// The body-frame angular rate (rad/s) and specific force (m/s²) of the module on `bone` at
+    /// the middle of three kinematics `half_s` apart (earliest first).
+    fn module_signals(
+        &self,
+        bone: BoneId,
+        mounting: DQuat,
+        [behind, mid, ahead]: [&Kinematics; 3],
+        half_s: f64,
+    ) -> (DVec3, DVec3) {
+        let i = bone.index();
+        let lever = self.module_lever_m(bone);
+        let at = |k: &Kinematics| {
+            (
+                k.orientations[i] * mounting,
+                k.positions[i] + k.orientations[i] * lever,
+            )
+        };
+        let ((q0, p0), (q1, p1), (q2, p2)) = (at(behind), at(mid), at(ahead));
+        // Body-frame angular velocity: q(t+h) = q(t-h) · exp(ω·2h).
+        let delta = (q0.conjugate() * q2).normalize();
+        let delta = if delta.w < 0.0 { -delta } else { delta };
+        let gyro = delta.xyz()
+            * (2.0 * delta.w.clamp(-1.0, 1.0).acos() / delta.xyz().length().max(1e-300))
+            / (2.0 * half_s);
+        let accel_world = (p2 - 2.0 * p1 + p0) / (half_s * half_s);
+        let gravity_m_s2 = DVec3::new(0.0, 0.0, -f64::from(STANDARD_GRAVITY_M_S2));
+        (gyro, q1.conjugate() * (accel_world - gravity_m_s2))
     }
 }

@@ -383,21 +383,24 @@ fn clip_with_frames(frames: &[String]) -> String {
     )
 }
 
+/// A frame of `CLIP`'s skeleton: the root `root_z` forward, the left hip (its first channel) and
+/// the lower back (its second) turned by the given angles, the rest at rest.
+fn row(root_z: f64, hip_deg: f64, back_deg: f64) -> String {
+    let mut values = vec![0.0, 0.95, root_z, 0.0, 0.0, 0.0];
+    values.extend(std::iter::repeat_n(0.0, 27));
+    values[7] = hip_deg;
+    values[25] = back_deg;
+    values
+        .iter()
+        .map(f64::to_string)
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
 /// 30 frames of slow motion (the hips move 1 cm and the first hip joint turns under 1° a frame),
 /// after `reference` frames of a reference pose: the first turns two joints by 90°, the others
-/// only the arm joint (a joint left at its reference values a few frames longer).
+/// only the lower back (a joint left at its reference values a few frames longer).
 fn smooth_clip(reference: usize) -> String {
-    let row = |root_z: f64, hip_deg: f64, arm_deg: f64| {
-        let mut values = vec![0.0, 0.95, root_z, 0.0, 0.0, 0.0];
-        values.extend(std::iter::repeat_n(0.0, 27));
-        values[7] = hip_deg;
-        values[25] = arm_deg;
-        values
-            .iter()
-            .map(f64::to_string)
-            .collect::<Vec<_>>()
-            .join(" ")
-    };
     let mut frames = Vec::new();
     for k in 0..reference {
         frames.push(row(0.0, if k == 0 { 90.0 } else { 0.0 }, -90.0));
@@ -554,13 +557,7 @@ fn the_blend_meets_a_clip_that_starts_moving_at_its_own_pace() {
     // The first hip joint turns 0.6° a frame at 100 Hz (1.05 rad/s) from frame 0; the root walks
     // 1 cm a frame.
     let frames: Vec<String> = (0..20)
-        .map(|k| {
-            let mut values = vec![0.0, 0.95, 0.01 * f64::from(k), 0.0, 0.0, 0.0];
-            values.extend(std::iter::repeat_n(0.0, 27));
-            values[7] = 0.6 * f64::from(k);
-            let text: Vec<String> = values.iter().map(f64::to_string).collect();
-            text.join(" ")
-        })
+        .map(|k| row(0.01 * f64::from(k), 0.6 * f64::from(k), 0.0))
         .collect();
     let bvh = Bvh::parse(&clip_with_frames(&frames)).unwrap();
     let motion = BvhMotion::new(&bvh, &JointMap::cmu(), BvhOptions::default()).unwrap();
