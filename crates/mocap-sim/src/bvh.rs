@@ -1540,9 +1540,7 @@ impl BvhMotion {
     pub fn end_s(&self) -> f64 {
         self.clip_start_s + (self.frame_count().saturating_sub(1)) as f64 * self.frame_time_s
     }
-}
 
-impl BvhMotion {
     /// The pose at `t_s` played from `frames`: the hold, the blend into frame 0, the clip.
     fn pose_from(&self, frames: &ClipFrames, t_s: f64) -> Pose {
         let blend_start = self.clip_start_s - self.blend_s;

@@ -241,7 +241,9 @@ impl<M: Motion> VirtualSuit<M> {
         let mut force_sum = [DVec3::ZERO; BoneId::COUNT];
         // Three kinematics at a time, back in time: the one behind a reading is ahead of the next.
         let mut ahead = self.kinematics(latest_s, chain, true);
-        let mut instant = (readings > 1).then_some(ahead.orientations);
+        // The orientation is the instant's: the first reading's leading edge with a period, the
+        // reading itself without.
+        let mut instant = ahead.orientations;
         for j in 0..readings {
             #[allow(clippy::cast_precision_loss, reason = "a handful of readings")]
             let mid_s = latest_s - (j as f64 + 0.5) * h_s;
@@ -253,10 +255,11 @@ impl<M: Motion> VirtualSuit<M> {
                 gyro_sum[bone.index()] += gyro;
                 force_sum[bone.index()] += force;
             }
-            instant.get_or_insert(mid.orientations);
+            if readings == 1 {
+                instant = mid.orientations;
+            }
             ahead = behind;
         }
-        let orientations = instant.unwrap_or(ahead.orientations);
         #[allow(clippy::cast_precision_loss, reason = "a handful of readings")]
         let n = readings as f64;
         out.extend(
@@ -266,7 +269,7 @@ impl<M: Motion> VirtualSuit<M> {
                 .map(|(&bone, &mounting)| {
                     let i = bone.index();
                     ModuleSample {
-                        orientation: (orientations[i] * mounting).as_quat().normalize().into(),
+                        orientation: (instant[i] * mounting).as_quat().normalize().into(),
                         accel_g: Vector3::from(
                             (force_sum[i] / n / f64::from(STANDARD_GRAVITY_M_S2)).as_vec3(),
                         ),

@@ -466,14 +466,7 @@ fn jittery_clip(jitter_m: f64) -> String {
         .map(|k| {
             let k = f64::from(k);
             let sign = if k % 2.0 == 0.0 { 1.0 } else { -1.0 };
-            let mut values = vec![0.0, 0.95, 0.01 * k + sign * jitter_m, 0.0, 0.0, 0.0];
-            values.extend(std::iter::repeat_n(0.0, 27));
-            values[7] = 10.0 * (0.1 * k).sin();
-            values
-                .iter()
-                .map(f64::to_string)
-                .collect::<Vec<_>>()
-                .join(" ")
+            row(0.01 * k + sign * jitter_m, 10.0 * (0.1 * k).sin(), 0.0)
         })
         .collect();
     clip_with_frames(&frames)

@@ -19,7 +19,10 @@ fn suit() -> VirtualSuit<ProceduralMotion> {
 }
 
 fn frames(n: u64) -> Vec<Frame> {
-    let suit = suit();
+    frames_of(&suit(), n)
+}
+
+fn frames_of(suit: &VirtualSuit<ProceduralMotion>, n: u64) -> Vec<Frame> {
     (0..n)
         .map(|k| {
             #[allow(clippy::cast_precision_loss, reason = "small test counts")]
@@ -189,13 +192,7 @@ fn readings_averaged_over_the_period_integrate_to_the_next_orientation() {
     // step from the last orientation lands on this one (to 0.0003° here), where the instant's own
     // rate, the rate at the period's end, misses by up to 0.2° on this walk.
     let step_error_deg = |s: &VirtualSuit<ProceduralMotion>| {
-        let frames: Vec<Frame> = (0..600u64)
-            .map(|k| {
-                #[allow(clippy::cast_precision_loss, reason = "small test counts")]
-                let t = k as f64 / RATE_HZ;
-                s.sample(AvatarId(0), FrameId(k), CaptureTime(0), t)
-            })
-            .collect();
+        let frames = frames_of(s, 600);
         let mut worst = 0.0f32;
         for w in frames.windows(2) {
             for (m0, m1) in w[0].modules.iter().zip(&w[1].modules) {
