@@ -6,6 +6,7 @@ use std::sync::Arc;
 
 use mocap_metrics::{Counter, Family, Histogram, MetricsError, Registry, exponential_buckets};
 use mocap_store::Store;
+use mocap_wire::ModuleStatus;
 
 use crate::capture::SharedTables;
 
@@ -25,7 +26,17 @@ pub struct PipelineMetrics {
     pub fusion: Arc<Histogram>,
     /// Time to solve one sample into 59 parts.
     pub solve: Arc<Histogram>,
+    /// Valid module readings carrying each flag of [`FLAGGED_READINGS`], in its order.
+    pub flagged: [Arc<Counter>; 4],
 }
+
+/// The module status flags counted per avatar, with their `flag` label values.
+pub(crate) const FLAGGED_READINGS: [(ModuleStatus, &str); 4] = [
+    (ModuleStatus::GYRO_SATURATED, "gyro_saturated"),
+    (ModuleStatus::ACCEL_SATURATED, "accel_saturated"),
+    (ModuleStatus::MAG_SATURATED, "mag_saturated"),
+    (ModuleStatus::STALE, "stale"),
+];
 
 /// The registry and the families the pipelines take their metrics from.
 #[derive(Debug, Clone)]
@@ -34,6 +45,7 @@ pub struct DaemonMetrics {
     frames_in: Family<Counter>,
     fusion: Family<Histogram>,
     solve: Family<Histogram>,
+    flagged: Family<Counter>,
 }
 
 impl DaemonMetrics {
@@ -59,6 +71,11 @@ impl DaemonMetrics {
             &["avatar"],
             &buckets,
         )?;
+        let flagged = registry.counter_family(
+            "mocap_module_readings_flagged_total",
+            "Valid module readings the hub flagged, per avatar and flag: a saturated gyroscope, accelerometer or magnetometer axis, or a stale (repeated) reading. Flagged accelerometer and magnetometer readings are left out of the fusion's corrections.",
+            &["avatar", "flag"],
+        )?;
         let build = registry.gauge_family(
             "mocap_build_info",
             "The running mocapd version.",
@@ -72,6 +89,7 @@ impl DaemonMetrics {
             frames_in,
             fusion,
             solve,
+            flagged,
         })
     }
 
@@ -85,10 +103,15 @@ impl DaemonMetrics {
     pub fn pipeline(&self, avatar: u32) -> Result<PipelineMetrics, MetricsError> {
         let id = avatar.to_string();
         let labels = [("avatar", id.as_str())];
+        let [gyro, accel, mag, stale] = FLAGGED_READINGS.map(|(_, flag)| {
+            self.flagged
+                .with_labels(&[("avatar", id.as_str()), ("flag", flag)])
+        });
         Ok(PipelineMetrics {
             frames_in: self.frames_in.with_labels(&labels)?,
             fusion: self.fusion.with_labels(&labels)?,
             solve: self.solve.with_labels(&labels)?,
+            flagged: [gyro?, accel?, mag?, stale?],
         })
     }
 
@@ -99,6 +122,11 @@ impl DaemonMetrics {
         let _ = self.frames_in.remove(&labels);
         let _ = self.fusion.remove(&labels);
         let _ = self.solve.remove(&labels);
+        for (_, flag) in FLAGGED_READINGS {
+            let _ = self
+                .flagged
+                .remove(&[("avatar", id.as_str()), ("flag", flag)]);
+        }
     }
 
     /// A collector over the sources' statistics, read at every scrape.

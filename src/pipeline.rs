@@ -20,8 +20,10 @@ use mocap_solver::{
     Calibration, CalibrationPose, CalibrationState, Solver, SolverConfig, SolverError,
 };
 use mocap_store::FrameWriter;
+use mocap_wire::{ModuleSample as WireRecord, ModuleStatus};
 
 use crate::PipelineMetrics;
+use crate::metrics::FLAGGED_READINGS;
 
 /// A request to the pipeline from outside (an RPC), answered on `reply`.
 #[derive(Debug)]
@@ -187,18 +189,17 @@ impl AvatarPipeline {
             let (gyro, accel) = record.imu.map_or((Vec3::NAN, Vec3::NAN), |imu| {
                 (Vec3::from(imu.gyro_rad_s), Vec3::from(imu.accel_g))
             });
-            let mag = record.mag_ut.map(Vec3::from).filter(|_| self.use_mag);
-            let orientation = if let Some(q) = record.quat_xyzw {
-                // The hub fused on chip: its orientation bypasses ours.
-                Quat::from_array(q)
-            } else {
-                let filter = &mut self.filters[slot];
-                filter.update(gyro, accel, mag, dt_s);
-                if mag.is_some() {
-                    filter.quat_9d()
-                } else {
-                    filter.quat_6d()
+            if let Some(m) = self.metrics.as_ref().filter(|_| record.status.is_valid()) {
+                for ((flag, _), counter) in FLAGGED_READINGS.iter().zip(&m.flagged) {
+                    if record.status.contains(*flag) {
+                        counter.inc();
+                    }
                 }
+            }
+            let orientation = match record.quat_xyzw {
+                // The hub fused on chip: its orientation bypasses ours.
+                Some(q) => Quat::from_array(q),
+                None => self.fuse(slot, &record, gyro, accel, dt_s),
             };
             let valid = record.status.is_valid()
                 && orientation.is_finite()
@@ -251,6 +252,36 @@ impl AvatarPipeline {
                 }
             }
             Err(e) => tracing::warn!(avatar = %self.avatar, error = %e, "frame not stored"),
+        }
+    }
+
+    /// One raw record through its module's filter: the orientation after it.
+    fn fuse(
+        &mut self,
+        slot: usize,
+        record: &WireRecord,
+        gyro: Vec3,
+        accel: Vec3,
+        dt_s: f32,
+    ) -> Quat {
+        // A clipped axis points the reading away from gravity (or the field), and a stale one
+        // says nothing new: the filter turns on the gyroscope alone for that sample. The solver
+        // still sees the reading; a clipped one is at least that large.
+        let stale = record.status.contains(ModuleStatus::STALE);
+        let fused_accel = if stale || record.status.contains(ModuleStatus::ACCEL_SATURATED) {
+            Vec3::NAN
+        } else {
+            accel
+        };
+        let mag = record.mag_ut.map(Vec3::from).filter(|_| self.use_mag);
+        let fused_mag =
+            mag.filter(|_| !stale && !record.status.contains(ModuleStatus::MAG_SATURATED));
+        let filter = &mut self.filters[slot];
+        filter.update(gyro, fused_accel, fused_mag, dt_s);
+        if mag.is_some() {
+            filter.quat_9d()
+        } else {
+            filter.quat_6d()
         }
     }
 
