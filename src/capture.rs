@@ -362,6 +362,7 @@ fn pipeline(
             airborne_below_g: avatar.root_airborne_below_g,
             ..ContactConfig::default()
         },
+        trunk: avatar.trunk,
         ..SolverConfig::default()
     };
     let file = config

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use mocap_core::{AvatarId, BodyDimensions, BoneId, DEFAULT_MODULE_LAYOUT};
 use mocap_fusion::FusionConfig;
 use mocap_sim::{BvhMotion, BvhOptions, BvhUnits, NoiseLevel};
-use mocap_solver::{CalibrationPose, ContactConfig};
+use mocap_solver::{CalibrationPose, ContactConfig, TrunkConfig};
 use mocap_store::AvatarSpec;
 use mocap_udp::{UdpConfig, VmcConfig};
 use serde::Deserialize;
@@ -290,6 +290,11 @@ pub struct AvatarConfig {
     /// "Flight"), g; default 0.3, 0 keeps the lowest foot on the floor always.
     #[serde(default = "default_airborne_below")]
     pub root_airborne_below_g: f32,
+    /// How the spine and the neck turn between the chest module and the hips' and the head's
+    /// (`[avatar.trunk]`, docs/solver.md, "The trunk"); default: the shares fitted to the CMU
+    /// database.
+    #[serde(default)]
+    pub trunk: TrunkConfig,
 }
 
 /// Automatic calibration of an avatar.
@@ -460,6 +465,8 @@ fn seconds(
 }
 
 const MAX_RATE_HZ: f32 = 2000.0;
+/// The largest share of a turn one trunk part may carry, either way.
+const MAX_TRUNK_SHARE: f32 = 2.0;
 
 impl Config {
     /// Reads and validates a config file.
@@ -506,6 +513,7 @@ impl Config {
                 foot_pivot_accel_tolerance_m_s2: default_pivot_accel_tolerance(),
                 foot_pivot_turn_rad_s: default_pivot_turn(),
                 root_airborne_below_g: default_airborne_below(),
+                trunk: TrunkConfig::default(),
             }],
             sources: vec![SourceConfig::Simulated {
                 avatar: 0,
@@ -562,47 +570,7 @@ impl Config {
                     "allowed: 0.5..=2.5 m",
                 ));
             }
-            // The root translation's settings: each from 0 (off) up to its own bound.
-            for (key, value, max, unit) in [
-                (
-                    "root_inertial_tolerance_m_s2",
-                    avatar.root_inertial_tolerance_m_s2,
-                    100.0,
-                    "m/s² (0: off)",
-                ),
-                (
-                    "foot_pivot_accel_tolerance_m_s2",
-                    avatar.foot_pivot_accel_tolerance_m_s2,
-                    100.0,
-                    "m/s² (0: off)",
-                ),
-                (
-                    "root_planted_tolerance_m_s2",
-                    avatar.root_planted_tolerance_m_s2,
-                    1000.0,
-                    "m/s² (0: off)",
-                ),
-                (
-                    "foot_pivot_turn_rad_s",
-                    avatar.foot_pivot_turn_rad_s,
-                    50.0,
-                    "rad/s (0: only while stationary)",
-                ),
-                (
-                    "root_airborne_below_g",
-                    avatar.root_airborne_below_g,
-                    1.0,
-                    "g (0: off)",
-                ),
-            ] {
-                if !(0.0..=max).contains(&value) {
-                    return Err(invalid(
-                        format!("avatar[{i}].{key}"),
-                        value,
-                        format!("allowed: 0..={max} {unit}"),
-                    ));
-                }
-            }
+            avatar.validate_solver(i)?;
             avatar.module_layout(i)?;
             avatar.dimensions(i)?;
             avatar
@@ -830,6 +798,65 @@ impl Config {
 }
 
 impl AvatarConfig {
+    /// The solver's settings of avatar `i`: each within its bounds.
+    fn validate_solver(&self, i: usize) -> Result<(), ConfigError> {
+        // The root translation's settings: each from 0 (off) up to its own bound.
+        for (key, value, max, unit) in [
+            (
+                "root_inertial_tolerance_m_s2",
+                self.root_inertial_tolerance_m_s2,
+                100.0,
+                "m/s² (0: off)",
+            ),
+            (
+                "foot_pivot_accel_tolerance_m_s2",
+                self.foot_pivot_accel_tolerance_m_s2,
+                100.0,
+                "m/s² (0: off)",
+            ),
+            (
+                "root_planted_tolerance_m_s2",
+                self.root_planted_tolerance_m_s2,
+                1000.0,
+                "m/s² (0: off)",
+            ),
+            (
+                "foot_pivot_turn_rad_s",
+                self.foot_pivot_turn_rad_s,
+                50.0,
+                "rad/s (0: only while stationary)",
+            ),
+            (
+                "root_airborne_below_g",
+                self.root_airborne_below_g,
+                1.0,
+                "g (0: off)",
+            ),
+        ] {
+            if !(0.0..=max).contains(&value) {
+                return Err(invalid(
+                    format!("avatar[{i}].{key}"),
+                    value,
+                    format!("allowed: 0..={max} {unit}"),
+                ));
+            }
+        }
+        for (chain, shares) in [("spine", self.trunk.spine), ("neck", self.trunk.neck)] {
+            for (part, share) in shares.iter().enumerate() {
+                for (axis, &value) in share.iter().enumerate() {
+                    if !(-MAX_TRUNK_SHARE..=MAX_TRUNK_SHARE).contains(&value) {
+                        return Err(invalid(
+                            format!("avatar[{i}].trunk.{chain}[{part}][{axis}]"),
+                            value,
+                            format!("allowed: -{MAX_TRUNK_SHARE}..={MAX_TRUNK_SHARE}"),
+                        ));
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// The body dimensions: from the BVH skeleton or the height, then the explicit segments.
     fn dimensions(&self, index: usize) -> Result<BodyDimensions, ConfigError> {
         let units = match &self.skeleton_units {

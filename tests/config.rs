@@ -99,6 +99,36 @@ fn every_root_translation_error_names_its_key() {
     assert_errors_name_keys(&cases);
 }
 
+/// The trunk model's shares: read per avatar, each bounded, unknown keys refused.
+#[test]
+fn trunk_shares_are_read_and_every_error_names_its_key() {
+    let c = Config::from_toml(
+        &format!(
+            "{AVATAR}[avatar.trunk]\nspine = [[0.3, 0.3, 0.3], [0.7, 0.7, 0.7]]\n\
+             [[source]]\nkind = \"simulated\"\navatar = 0\n"
+        ),
+        "t",
+    )
+    .unwrap();
+    assert_eq!(c.avatars[0].trunk.spine, [[0.3; 3], [0.7; 3]]);
+    assert_eq!(
+        c.avatars[0].trunk.neck,
+        mocap_solver::TrunkConfig::default().neck
+    );
+    let cases = [
+        (
+            format!("{AVATAR}[avatar.trunk]\nspine = [[0.3, 2.5, 0.3], [0.7, 0.7, 0.7]]\n"),
+            "avatar[0].trunk.spine[0][1]",
+        ),
+        (
+            format!("{AVATAR}[avatar.trunk]\nneck = [[0.3, 0.3, 0.3], [0.7, 0.7, nan]]\n"),
+            "avatar[0].trunk.neck[1][2]",
+        ),
+        (format!("{AVATAR}[avatar.trunk]\nspin = 1\n"), "spin"),
+    ];
+    assert_errors_name_keys(&cases);
+}
+
 #[test]
 fn every_error_names_its_key() {
     let cases = [

@@ -208,6 +208,47 @@ impl Default for ContactConfig {
     }
 }
 
+/// How the spine's and the neck's parts without a module turn, when the layout senses both ends
+/// of the chain and nothing in between: Spine and Spine1 between the hips and the chest
+/// (Spine2), Neck and Neck1 between the chest and the head (the default layout). Each part's
+/// orientation is the lower end's turned by a share of the rotation vector from the lower end
+/// to the upper one, per axis of the lower end's frame (x forward, y left, z up). Other layouts
+/// space the parts in between evenly. Fields missing when deserialising take their defaults.
+///
+/// The defaults are a least-squares fit to the spine and neck of 17 clips of the CMU motion
+/// capture database (docs/solver.md, *The trunk*): the lower back carries most of a bend forward
+/// or back (Spine1 turns 1.21 times as far as the chest, the chest's own joint turning back),
+/// while twist is shared much as evenly.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TrunkConfig {
+    /// Spine's and Spine1's shares of the turn from the hips to the chest, per axis.
+    pub spine: [[f32; 3]; 2],
+    /// Neck's and Neck1's shares of the turn from the chest to the head, per axis.
+    pub neck: [[f32; 3]; 2],
+}
+
+impl TrunkConfig {
+    /// Every part in between spaced evenly: shares 1/3 and 2/3 on every axis.
+    #[must_use]
+    pub const fn even() -> Self {
+        const EVEN: [[f32; 3]; 2] = [[1.0 / 3.0; 3], [2.0 / 3.0; 3]];
+        Self {
+            spine: EVEN,
+            neck: EVEN,
+        }
+    }
+}
+
+impl Default for TrunkConfig {
+    fn default() -> Self {
+        Self {
+            spine: [[0.28, 0.72, 0.33], [0.67, 1.21, 0.78]],
+            neck: [[-0.12, -0.21, 0.34], [0.69, 0.45, 0.79]],
+        }
+    }
+}
+
 /// The solver's settings.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct SolverConfig {
@@ -224,6 +265,9 @@ pub struct SolverConfig {
     pub contact: ContactConfig,
     /// The feet's contact points; `None`: from the avatar's dimensions.
     pub foot: Option<FootGeometry>,
+    /// How the spine and the neck turn between their modules.
+    #[serde(default)]
+    pub trunk: TrunkConfig,
 }
 
 impl Default for SolverConfig {
@@ -235,6 +279,7 @@ impl Default for SolverConfig {
             heading: HeadingReference::EarthX,
             contact: ContactConfig::default(),
             foot: None,
+            trunk: TrunkConfig::default(),
         }
     }
 }

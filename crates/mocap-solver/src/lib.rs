@@ -33,7 +33,7 @@ mod solver;
 pub use calibration::{Calibration, CalibrationState, ModuleCalibration};
 pub use config::{
     CalibrationPose, ContactConfig, EarthAlignment, FootGeometry, HeadingReference, SolverConfig,
-    StillnessConfig,
+    StillnessConfig, TrunkConfig,
 };
 pub use error::{Result, SolverError};
 pub use solver::Solver;

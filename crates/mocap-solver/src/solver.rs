@@ -24,6 +24,13 @@ enum Source {
     /// A slerp from the parent's orientation toward a sensored part further down the chain,
     /// by the fraction that spaces the parts in between evenly.
     Toward { target: BoneId, t: f32 },
+    /// From the sensored part `base` below it in the chain toward the sensored part `target`
+    /// above, by the trunk model's per-axis shares of the rotation vector between them.
+    Shared {
+        base: BoneId,
+        target: BoneId,
+        share: Vec3,
+    },
     /// The parent's orientation (rest-pose relation kept).
     Parent,
     /// That of a sensored part (the root, when Hips has no module).
@@ -250,6 +257,28 @@ impl Solver {
                 (None, Some(target)) => Source::Copy(target),
                 (None, None) => Source::Identity,
             };
+        }
+        // The spine and the neck between a module at each end follow the trunk model.
+        let sensored = |b: BoneId| slot_of[b.index()] != NO_SLOT;
+        for ([base, lower, upper, target], shares) in [
+            (
+                [BoneId::HIPS, BoneId::SPINE, BoneId::SPINE1, BoneId::SPINE2],
+                config.trunk.spine,
+            ),
+            (
+                [BoneId::SPINE2, BoneId::NECK, BoneId::NECK1, BoneId::HEAD],
+                config.trunk.neck,
+            ),
+        ] {
+            if sensored(base) && sensored(target) && !sensored(lower) && !sensored(upper) {
+                for (part, share) in [lower, upper].into_iter().zip(shares) {
+                    sources[part.index()] = Source::Shared {
+                        base,
+                        target,
+                        share: Vec3::from(share),
+                    };
+                }
+            }
         }
         let n = layout.len();
         let foot = config
@@ -540,6 +569,19 @@ impl Solver {
                 Source::Toward { target, t } => parent
                     .slerp(self.orientations[target.index()], t)
                     .normalize(),
+                Source::Shared {
+                    base,
+                    target,
+                    share,
+                } => {
+                    let base = self.orientations[base.index()];
+                    let mut turn = base.inverse() * self.orientations[target.index()];
+                    // The short way round, so that the shares scale the turn itself.
+                    if turn.w < 0.0 {
+                        turn = -turn;
+                    }
+                    (base * Quat::from_scaled_axis(share * turn.to_scaled_axis())).normalize()
+                }
                 Source::Parent => parent,
                 Source::Copy(target) => self.orientations[target.index()],
                 Source::Identity => Quat::IDENTITY,

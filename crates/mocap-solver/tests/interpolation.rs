@@ -6,10 +6,10 @@ use common::{Still, angle_deg, empty_parts, frame, random_mountings, standing};
 use glam::{DQuat, DVec3, Quat};
 use mocap_core::{BodyDimensions, BoneId, DEFAULT_MODULE_LAYOUT};
 use mocap_sim::{Pose, VirtualSuit};
-use mocap_solver::{CalibrationPose, Solver, SolverConfig};
+use mocap_solver::{CalibrationPose, Solver, SolverConfig, TrunkConfig};
 
 #[test]
-fn spine_and_neck_are_slerped_between_sensored_parts_and_fingers_follow_the_hand() {
+fn an_even_trunk_slerps_spine_and_neck_between_sensored_parts_and_fingers_follow_the_hand() {
     let dims = BodyDimensions::default();
     let layout = DEFAULT_MODULE_LAYOUT.to_vec();
     let mountings = random_mountings(layout.len(), 21);
@@ -36,7 +36,11 @@ fn spine_and_neck_are_slerped_between_sensored_parts_and_fingers_follow_the_hand
         &mountings,
     );
     let bent_suit = VirtualSuit::new(Still(pose), dims.clone(), layout.clone(), &mountings);
-    let mut solver = Solver::new(dims, &layout, 120.0, SolverConfig::default()).unwrap();
+    let config = SolverConfig {
+        trunk: TrunkConfig::even(),
+        ..SolverConfig::default()
+    };
+    let mut solver = Solver::new(dims, &layout, 120.0, config).unwrap();
     solver
         .calibrate(&frame(&still, 0).modules, CalibrationPose::NPose)
         .unwrap();
@@ -64,6 +68,77 @@ fn spine_and_neck_are_slerped_between_sensored_parts_and_fingers_follow_the_hand
         );
     }
     assert!(angle_deg(hand, truth.part(BoneId::RIGHT_HAND).orientation.into()) < 0.05);
+}
+
+/// The turn `shares` of the rotation vector `r`, per axis.
+fn share_of(shares: [f32; 3], r: DVec3) -> DQuat {
+    DQuat::from_scaled_axis(DVec3::from(shares.map(f64::from)) * r)
+}
+
+#[test]
+fn the_default_trunk_shares_the_turn_between_its_modules_per_axis() {
+    let dims = BodyDimensions::default();
+    let layout = DEFAULT_MODULE_LAYOUT.to_vec();
+    let mountings = random_mountings(layout.len(), 23);
+    let trunk = TrunkConfig::default();
+    // The chest bent forward, leaning left and twisted from the hips; the head nodding and
+    // turned from the chest. Every part in between is posed where the model puts it.
+    let bend = DVec3::new(0.15, 0.35, 0.3);
+    let nod = DVec3::new(-0.1, -0.25, 0.5);
+    let mut local = [DQuat::IDENTITY; BoneId::COUNT];
+    local[0] = DQuat::from_rotation_z(-0.7);
+    for (chain, shares, r) in [
+        (
+            [BoneId::SPINE, BoneId::SPINE1, BoneId::SPINE2],
+            trunk.spine,
+            bend,
+        ),
+        ([BoneId::NECK, BoneId::NECK1, BoneId::HEAD], trunk.neck, nod),
+    ] {
+        let from_base = [
+            share_of(shares[0], r),
+            share_of(shares[1], r),
+            DQuat::from_scaled_axis(r),
+        ];
+        let mut previous = DQuat::IDENTITY;
+        for (bone, q) in chain.into_iter().zip(from_base) {
+            local[bone.index()] = previous.inverse() * q;
+            previous = q;
+        }
+    }
+    let pose = Pose {
+        root_position_m: DVec3::new(0.0, 0.0, 0.9),
+        local_rotations: local,
+    };
+    let still = VirtualSuit::new(
+        standing(&dims, 0.0),
+        dims.clone(),
+        layout.clone(),
+        &mountings,
+    );
+    let bent_suit = VirtualSuit::new(Still(pose), dims.clone(), layout.clone(), &mountings);
+    let mut solver = Solver::new(dims, &layout, 120.0, SolverConfig::default()).unwrap();
+    solver
+        .calibrate(&frame(&still, 0).modules, CalibrationPose::NPose)
+        .unwrap();
+    let mut out = empty_parts();
+    let truth = frame(&bent_suit, 1);
+    solver.solve(&truth.modules, &mut out).unwrap();
+    for bone in [BoneId::SPINE, BoneId::SPINE1, BoneId::NECK, BoneId::NECK1] {
+        let e = angle_deg(
+            out[bone.index()].orientation.into(),
+            truth.part(bone).orientation.into(),
+        );
+        assert!(e < 0.05, "{bone}: {e}°");
+    }
+    // A bend forward: Spine1 goes beyond the chest, whose own joint turns back.
+    let pitch = |b: BoneId| {
+        let hips = Quat::from(out[BoneId::HIPS.index()].orientation);
+        let q = hips.inverse() * Quat::from(out[b.index()].orientation);
+        q.to_scaled_axis().y
+    };
+    assert!(pitch(BoneId::SPINE1) > pitch(BoneId::SPINE2));
+    assert!(pitch(BoneId::SPINE2) > pitch(BoneId::SPINE));
 }
 
 #[test]
