@@ -7,7 +7,7 @@
 //! cargo run --release -p mocap-solver --example clip_eval -- --clips ../shared/data/motion/*.bvh
 //!     [--seed N] [--noise none|low|default|high] [--units auto|m|cm|mm|in|cmu|M_PER_UNIT]
 //!     [--inertial-tolerance M_S2] [--planted-tolerance M_S2] [--pivot-accel-tolerance M_S2]
-//!     [--pivot-turn RAD_S] [--smoothing HZ]
+//!     [--pivot-turn RAD_S] [--smoothing HZ] [--trunk even|SHARES]
 //! ```
 //! `--units` is the clips' length unit (default: told from each skeleton's size).
 //! `--inertial-tolerance` sets `ContactConfig::inertial_tolerance_m_s2` (default 4),
@@ -30,7 +30,7 @@ use mocap_sim::{
     BvhMotion, BvhOptions, BvhUnits, ContactCriteria, MotionScore, NoiseLevel, Scorer, SensorNoise,
     VirtualSuit,
 };
-use mocap_solver::{ContactConfig, Solver, SolverConfig};
+use mocap_solver::{ContactConfig, Solver, SolverConfig, TrunkConfig};
 
 struct Args {
     clips: Vec<PathBuf>,
@@ -42,6 +42,29 @@ struct Args {
     pivot_accel_tolerance_m_s2: f32,
     pivot_turn_rad_s: f32,
     smoothing_hz: f64,
+    trunk: TrunkConfig,
+}
+
+/// `even`, or twelve shares: Spine, Spine1, Neck, Neck1, each x, y, z.
+fn trunk(value: Option<String>) -> Result<TrunkConfig, String> {
+    const USAGE: &str = "--trunk needs `even` or twelve comma-separated shares in -2..=2";
+    let value = value.ok_or(USAGE)?;
+    if value == "even" {
+        return Ok(TrunkConfig::even());
+    }
+    let shares: Vec<f32> = value
+        .split(',')
+        .map(|t| t.trim().parse::<f32>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| USAGE)?;
+    let v = <[f32; 12]>::try_from(shares).map_err(|_| USAGE)?;
+    if !v.iter().all(|x| (-2.0..=2.0).contains(x)) {
+        return Err(USAGE.into());
+    }
+    Ok(TrunkConfig {
+        spine: [[v[0], v[1], v[2]], [v[3], v[4], v[5]]],
+        neck: [[v[6], v[7], v[8]], [v[9], v[10], v[11]]],
+    })
 }
 
 /// The value after a setting's flag: `unit` in 0..=`max` (0 turns the setting off).
@@ -62,6 +85,7 @@ fn parse_args() -> Result<Args, String> {
     let mut pivot_accel_tolerance_m_s2 = ContactConfig::default().pivot_accel_tolerance_m_s2;
     let mut pivot_turn_rad_s = ContactConfig::default().pivot_turn_rad_s;
     let mut smoothing_hz = mocap_sim::DEFAULT_SMOOTHING_HZ;
+    let mut trunk_config = TrunkConfig::default();
     let mut args = std::env::args().skip(1);
     let mut in_clips = false;
     while let Some(a) = args.next() {
@@ -109,6 +133,10 @@ fn parse_args() -> Result<Args, String> {
                 in_clips = false;
                 smoothing_hz = f64::from(setting(&a, args.next(), 1000.0, "Hz")?);
             }
+            "--trunk" => {
+                in_clips = false;
+                trunk_config = trunk(args.next())?;
+            }
             _ if in_clips => clips.push(PathBuf::from(a)),
             other => return Err(format!("unexpected argument {other:?}")),
         }
@@ -117,7 +145,8 @@ fn parse_args() -> Result<Args, String> {
         return Err(
             "usage: clip_eval --clips CLIP.bvh... [--seed N] [--noise LEVEL] \
              [--inertial-tolerance M_S2] [--planted-tolerance M_S2] \
-             [--pivot-accel-tolerance M_S2] [--pivot-turn RAD_S] [--smoothing HZ]"
+             [--pivot-accel-tolerance M_S2] [--pivot-turn RAD_S] [--smoothing HZ] \
+             [--trunk even|SHARES]"
                 .into(),
         );
     }
@@ -131,6 +160,7 @@ fn parse_args() -> Result<Args, String> {
         pivot_accel_tolerance_m_s2,
         pivot_turn_rad_s,
         smoothing_hz,
+        trunk: trunk_config,
     })
 }
 
@@ -210,6 +240,7 @@ fn evaluate(path: &PathBuf, args: &Args) -> Result<MotionScore, String> {
                 pivot_turn_rad_s: args.pivot_turn_rad_s,
                 ..ContactConfig::default()
             },
+            trunk: args.trunk,
             ..SolverConfig::default()
         },
     )

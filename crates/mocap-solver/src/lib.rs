@@ -13,8 +13,9 @@
 //!   set by [`EarthAlignment`] and [`HeadingReference`].
 //! - Kinematics: a sensored part's world orientation is its module's orientation, aligned to
 //!   the world, times the mounting's inverse; other parts follow their neighbours (spine and
-//!   neck slerped between sensored parts, fingers follow the hand); positions by forward
-//!   kinematics over Table 1 ([`mocap_core::forward_kinematics`]).
+//!   neck between their modules by the trunk model's per-axis shares, [`TrunkConfig`], else
+//!   slerped evenly; fingers follow the hand); positions by forward kinematics over Table 1
+//!   ([`mocap_core::forward_kinematics`]).
 //! - Root translation from foot contact ([`ContactConfig`], [`FootGeometry`]); velocities are
 //!   the finite difference of the solved key points over the frame interval.
 //! - Errors: [`SolverError`] and [`Result`].
