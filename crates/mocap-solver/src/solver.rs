@@ -96,6 +96,10 @@ struct Root {
     velocity_m_s: glam::Vec2,
     /// Its vertical velocity over the last frame, m/s.
     vertical_m_s: f32,
+    /// Its vertical velocity from the hips module's acceleration, drawn toward `vertical_m_s`
+    /// with [`VERTICAL_BLEND_S`] while no fall goes on, m/s: the speed a jump leaves the floor
+    /// with, which the height of the lowest foot point stops showing as the feet leave it.
+    inertial_vertical_m_s: f32,
     /// While the hips module reads free fall: the root's height and vertical velocity
     /// integrated from its specific force since the fall began, and how long it has lasted.
     fall: Option<Fall>,
@@ -108,15 +112,25 @@ struct Fall {
     height_m: f32,
     vertical_m_s: f32,
     duration_s: f32,
+    /// The hips module's vertical specific force integrated over the fall, m/s.
+    upward_m_s: f32,
 }
 
 /// How long the hips module must read free fall before the body may be taken to be in the air:
 /// a landing's or a stumble's single low sample is not a flight.
 const AIRBORNE_AFTER_S: f32 = 0.015;
-/// How far above the floor the fall must have lifted the lowest foot point for the body to be in
-/// the air, m: a body that drops onto planted feet falls as fast as its feet let it, and stays
-/// down.
+/// How far above the floor the fall must have lifted the lowest foot point for the root to take
+/// the fall's height, m: a body that drops onto planted feet falls as fast as its feet let it, and
+/// stays down.
 const AIRBORNE_CLEARANCE_M: f32 = 0.01;
+/// How far for the body to be in flight, no foot supporting it, m: a pelvis module turning fast
+/// reads a vertical specific force of its own (its lever arm), which a fall from the floor follows
+/// a centimetre or two, not more.
+const FLIGHT_CLEARANCE_M: f32 = 0.03;
+/// The time constant with which the hips module's vertical velocity is drawn toward the one the
+/// lowest foot on the floor gives, s: short, so that the accelerometer's drift stays small, and
+/// long enough to carry a push-off's speed past the frames in which the feet leave the floor.
+const VERTICAL_BLEND_S: f32 = 0.1;
 
 /// A foot's points relative to the hips, world axes.
 #[derive(Debug, Clone, Copy, Default)]
@@ -610,56 +624,114 @@ impl Solver {
             .map_or(glam::Vec2::ZERO, Vec3::truncate)
     }
 
-    /// Advances the root's free fall by `dt_s` while the hips module reads one (specific force
-    /// under [`ContactConfig::airborne_below_g`]), starting from the root's last height and
-    /// vertical velocity; ends it otherwise. A fall does not begin while a foot module is
-    /// stationary (a drop on planted feet), but once begun it goes on whatever the feet read: a
-    /// swinging foot passes through 1 g and no rotation. A fall that would take the root under
-    /// `floor_m` (the height that puts the lowest foot point on the floor) goes on from there:
-    /// the feet hold the body up. Whether the body is in the air: the fall has lasted
-    /// [`AIRBORNE_AFTER_S`] and lifted the lowest foot point [`AIRBORNE_CLEARANCE_M`] off the
-    /// floor.
-    fn advance_fall(&mut self, dt_s: f32, floor_m: f32) -> bool {
-        let limit_g = self.config.contact.airborne_below_g;
+    /// Advances the root's free fall by `dt_s` while the hips module reads one. A fall begins when
+    /// the module's vertical specific force drops under [`ContactConfig::airborne_below_g`]
+    /// (the vertical part alone: a trunk turning in the air swings the hips sideways by several
+    /// g), from the root's last height at the vertical speed of the hips module
+    /// ([`Root::inertial_vertical_m_s`], which carries a push-off's speed past the feet leaving
+    /// the floor). It goes on while the vertical force, averaged since it began, stays under
+    /// that limit and the force under 1 g (a floor pushing back). A fall does not begin while a
+    /// foot module is stationary (a drop on planted feet), but once begun it goes on whatever
+    /// the feet read: a swinging foot passes through 1 g and no rotation. A fall that would
+    /// take the root under `floor_m` (the height that puts the lowest foot point on the floor)
+    /// ends if the body was in flight (a landing) and otherwise goes on from there: the feet
+    /// hold the body up. Returns how far the fall has lifted the lowest foot point off the floor,
+    /// once it has lasted [`AIRBORNE_AFTER_S`].
+    fn advance_fall(&mut self, dt_s: f32, floor_m: f32) -> Option<f32> {
+        let limit_m_s2 = self.config.contact.airborne_below_g * STANDARD_GRAVITY_M_S2;
         let planted = self.foot_still[0] || self.foot_still[1];
-        let force = self
-            .hips_specific_force()
-            .filter(|f| limit_g > 0.0 && f.length() < limit_g * STANDARD_GRAVITY_M_S2)
-            .filter(|_| self.root.fall.is_some() || !planted);
-        let Some(force) = force else {
+        let Some(force) = self.hips_specific_force().filter(|_| limit_m_s2 > 0.0) else {
             self.root.fall = None;
-            return false;
+            return None;
         };
-        let vertical_m_s2 = force.z - STANDARD_GRAVITY_M_S2;
-        // A frame's velocity from positions is its mean over the frame, half a frame before its
-        // end.
-        let from_positions_m_s =
-            |height_m: f32| (height_m - self.root.position_m.z) / dt_s + 0.5 * vertical_m_s2 * dt_s;
-        let (height_m, start_m_s, duration_s) = match self.root.fall {
-            Some(f) => (f.height_m, f.vertical_m_s, f.duration_s),
-            None => (
+        let (height_m, start_m_s, duration_s, upward_m_s) = match self.root.fall {
+            Some(f) => (f.height_m, f.vertical_m_s, f.duration_s, f.upward_m_s),
+            None if force.z < limit_m_s2 && !planted => (
                 self.root.position_m.z,
-                self.root.vertical_m_s + 0.5 * vertical_m_s2 * dt_s,
+                self.root.inertial_vertical_m_s,
+                0.0,
                 0.0,
             ),
+            None => return None,
         };
+        // Over a flight the hips read free fall on average, whatever the limbs do to them from
+        // one sample to the next; a floor pushing them up by more than their weight ends it.
+        let upward_m_s = upward_m_s + force.z * dt_s;
+        let duration_s = duration_s + dt_s;
+        if upward_m_s >= limit_m_s2 * duration_s || force.z >= STANDARD_GRAVITY_M_S2 {
+            self.root.fall = None;
+            return None;
+        }
+        let vertical_m_s2 = force.z - STANDARD_GRAVITY_M_S2;
         let vertical_m_s = start_m_s + vertical_m_s2 * dt_s;
         let height_m = height_m + 0.5 * (start_m_s + vertical_m_s) * dt_s;
+        let in_flight = self
+            .root
+            .fall
+            .is_some_and(|f| f.height_m - floor_m > FLIGHT_CLEARANCE_M);
         let fall = if height_m < floor_m {
+            if in_flight {
+                // Landed.
+                self.root.fall = None;
+                return None;
+            }
+            // A drop onto the feet: they hold the body up, and it falls on from there.
             Fall {
                 height_m: floor_m,
-                vertical_m_s: from_positions_m_s(floor_m),
-                duration_s: duration_s + dt_s,
+                vertical_m_s: (floor_m - self.root.position_m.z) / dt_s
+                    + 0.5 * vertical_m_s2 * dt_s,
+                duration_s,
+                upward_m_s,
             }
         } else {
             Fall {
                 height_m,
                 vertical_m_s,
-                duration_s: duration_s + dt_s,
+                duration_s,
+                upward_m_s,
             }
         };
         self.root.fall = Some(fall);
-        fall.duration_s >= AIRBORNE_AFTER_S && fall.height_m - floor_m > AIRBORNE_CLEARANCE_M
+        (fall.duration_s >= AIRBORNE_AFTER_S).then_some(fall.height_m - floor_m)
+    }
+
+    /// Sets the root's height: the lowest foot point on the floor (`floor_m`), or above it while a
+    /// fall has lifted it (`lift_m`, from [`Solver::advance_fall`]) far enough; and the root's
+    /// vertical velocities, but on the first frame (`was_started` false), which only places it.
+    fn place_vertically(
+        &mut self,
+        dt_s: f32,
+        floor_m: f32,
+        lift_m: Option<f32>,
+        was_started: bool,
+    ) {
+        let height_m = match self.root.fall {
+            Some(fall) if lift_m.is_some_and(|h| h > AIRBORNE_CLEARANCE_M) => fall.height_m,
+            _ => floor_m,
+        };
+        if was_started {
+            self.root.vertical_m_s = (height_m - self.root.position_m.z) / dt_s;
+            self.advance_inertial_vertical(dt_s);
+        }
+        self.root.position_m.z = height_m;
+    }
+
+    /// Advances [`Root::inertial_vertical_m_s`] by one frame: the fall's speed while one goes on;
+    /// otherwise the hips module's vertical acceleration integrated, drawn toward the speed the
+    /// root's heights give.
+    fn advance_inertial_vertical(&mut self, dt_s: f32) {
+        if let Some(fall) = self.root.fall {
+            self.root.inertial_vertical_m_s = fall.vertical_m_s;
+            return;
+        }
+        let up_m_s2 = self
+            .hips_specific_force()
+            .map_or(0.0, |f| f.z - STANDARD_GRAVITY_M_S2);
+        let predicted = self.root.inertial_vertical_m_s + up_m_s2 * dt_s;
+        // The frame's velocity from positions is its mean, half a frame back.
+        let from_positions = self.root.vertical_m_s + 0.5 * up_m_s2 * dt_s;
+        self.root.inertial_vertical_m_s =
+            predicted + (from_positions - predicted) * (dt_s / VERTICAL_BLEND_S).min(1.0);
     }
 
     /// Foot `f`'s module's angular velocity in the world this frame, rad/s.
@@ -761,7 +833,10 @@ impl Solver {
         let omega = [0, 1].map(|f| self.foot_omega(f));
         let motion = [0, 1].map(|f| self.foot_motion(f, omega[f], dt_s));
         let was_started = self.root.started;
-        let airborne = was_started && self.advance_fall(dt_s, -floor_rel);
+        let lift_m = was_started
+            .then(|| self.advance_fall(dt_s, -floor_rel))
+            .flatten();
+        let airborne = lift_m.is_some_and(|h| h > FLIGHT_CLEARANCE_M);
         if airborne {
             // In the air no foot says anything of the root: it flies on the hips module.
             let shift = (self.root.velocity_m_s + self.hips_acceleration() * dt_s) * dt_s;
@@ -853,16 +928,7 @@ impl Solver {
             self.root.started = true;
             self.contacts = [true; 2];
         }
-        // The lowest foot point is on the floor, or above it in the air.
-        let height_m = match self.root.fall {
-            Some(fall) if airborne => fall.height_m,
-            _ => -floor_rel,
-        };
-        // Not on the first frame: the root has just been placed.
-        if was_started {
-            self.root.vertical_m_s = (height_m - self.root.position_m.z) / dt_s;
-        }
-        self.root.position_m.z = height_m;
+        self.place_vertically(dt_s, -floor_rel, lift_m, was_started);
         self.root.feet = feet;
         self.root.foot_omega_rad_s = omega;
         let root = self.root.position_m;

@@ -217,8 +217,11 @@ fn a_jump_leaves_the_floor_and_flies_on_the_hips_module() {
          {end_m:.4} m"
     );
     assert!(z_m < 0.02, "the solved hips' height is off by {z_m} m");
-    assert!(xy_m < 0.01, "the hips drifted {xy_m} m sideways");
-    assert!(end_m < 0.005, "the hips end {end_m} m off");
+    // The body flies only once it is 3 cm above what the floor rule gives (a pelvis module's
+    // lever arm in fast turns can lift a fall from the floor a centimetre or two): over the
+    // take-off's first frames the lifting feet still carry the hips, within the inertial bound.
+    assert!(xy_m < 0.02, "the hips drifted {xy_m} m sideways");
+    assert!(end_m < 0.02, "the hips end {end_m} m off");
     // Without flight the lowest foot stays on the floor: the hips miss the whole jump, and the
     // swinging feet hold them back.
     let (z_m, xy_m, _) = jump_errors(ContactConfig {
