@@ -4,15 +4,51 @@ mod common;
 
 use common::{Still, angle_deg, empty_parts, frame, random_mountings, standing};
 use glam::{DQuat, DVec3, Quat};
-use mocap_core::{BodyDimensions, BoneId, DEFAULT_MODULE_LAYOUT};
+use mocap_core::{BodyDimensions, BodyPartState, BoneId, DEFAULT_MODULE_LAYOUT, Frame};
 use mocap_sim::{Pose, VirtualSuit};
 use mocap_solver::{CalibrationPose, Solver, SolverConfig, TrunkConfig};
 
-#[test]
-fn an_even_trunk_slerps_spine_and_neck_between_sensored_parts_and_fingers_follow_the_hand() {
+/// Calibrates a solver with `config` in the N-pose (module mountings of `seed`), then solves one
+/// frame of the suit held still in `local` (hips 0.9 m up), and checks that the spine's and the
+/// neck's parts without a module are where the truth has them: the solved parts and the truth.
+fn solve_trunk(
+    local: [DQuat; BoneId::COUNT],
+    seed: u64,
+    config: SolverConfig,
+) -> ([BodyPartState; BoneId::COUNT], Frame) {
     let dims = BodyDimensions::default();
     let layout = DEFAULT_MODULE_LAYOUT.to_vec();
-    let mountings = random_mountings(layout.len(), 21);
+    let mountings = random_mountings(layout.len(), seed);
+    let pose = Pose {
+        root_position_m: DVec3::new(0.0, 0.0, 0.9),
+        local_rotations: local,
+    };
+    let still = VirtualSuit::new(
+        standing(&dims, 0.0),
+        dims.clone(),
+        layout.clone(),
+        &mountings,
+    );
+    let posed = VirtualSuit::new(Still(pose), dims.clone(), layout.clone(), &mountings);
+    let mut solver = Solver::new(dims, &layout, 120.0, config).unwrap();
+    solver
+        .calibrate(&frame(&still, 0).modules, CalibrationPose::NPose)
+        .unwrap();
+    let mut out = empty_parts();
+    let truth = frame(&posed, 1);
+    solver.solve(&truth.modules, &mut out).unwrap();
+    for bone in [BoneId::SPINE, BoneId::SPINE1, BoneId::NECK, BoneId::NECK1] {
+        let e = angle_deg(
+            out[bone.index()].orientation.into(),
+            truth.part(bone).orientation.into(),
+        );
+        assert!(e < 0.05, "{bone}: {e}°");
+    }
+    (out, truth)
+}
+
+#[test]
+fn an_even_trunk_slerps_spine_and_neck_between_sensored_parts_and_fingers_follow_the_hand() {
     // Every spine and neck joint bends alike, so the truth lies on the slerp.
     let bend = DQuat::from_axis_angle(DVec3::new(0.3, 1.0, 0.2).normalize(), 0.25);
     let nod = DQuat::from_axis_angle(DVec3::new(0.1, 1.0, -0.4).normalize(), -0.2);
@@ -25,35 +61,11 @@ fn an_even_trunk_slerps_spine_and_neck_between_sensored_parts_and_fingers_follow
         local[b.index()] = nod;
     }
     local[BoneId::RIGHT_HAND.index()] = DQuat::from_rotation_x(0.5);
-    let pose = Pose {
-        root_position_m: DVec3::new(0.0, 0.0, 0.9),
-        local_rotations: local,
-    };
-    let still = VirtualSuit::new(
-        standing(&dims, 0.0),
-        dims.clone(),
-        layout.clone(),
-        &mountings,
-    );
-    let bent_suit = VirtualSuit::new(Still(pose), dims.clone(), layout.clone(), &mountings);
     let config = SolverConfig {
         trunk: TrunkConfig::even(),
         ..SolverConfig::default()
     };
-    let mut solver = Solver::new(dims, &layout, 120.0, config).unwrap();
-    solver
-        .calibrate(&frame(&still, 0).modules, CalibrationPose::NPose)
-        .unwrap();
-    let mut out = empty_parts();
-    let truth = frame(&bent_suit, 1);
-    solver.solve(&truth.modules, &mut out).unwrap();
-    for bone in [BoneId::SPINE, BoneId::SPINE1, BoneId::NECK, BoneId::NECK1] {
-        let e = angle_deg(
-            out[bone.index()].orientation.into(),
-            truth.part(bone).orientation.into(),
-        );
-        assert!(e < 0.05, "{bone}: {e}°");
-    }
+    let (out, truth) = solve_trunk(local, 21, config);
     let hand = Quat::from(out[BoneId::RIGHT_HAND.index()].orientation);
     for bone in BoneId::all().filter(|b| b.is_finger()) {
         let parent_side = if bone.get() < 36 {
@@ -77,9 +89,6 @@ fn share_of(shares: [f32; 3], r: DVec3) -> DQuat {
 
 #[test]
 fn the_default_trunk_shares_the_turn_between_its_modules_per_axis() {
-    let dims = BodyDimensions::default();
-    let layout = DEFAULT_MODULE_LAYOUT.to_vec();
-    let mountings = random_mountings(layout.len(), 23);
     let trunk = TrunkConfig::default();
     // The chest bent forward, leaning left and twisted from the hips; the head nodding and
     // turned from the chest. Every part in between is posed where the model puts it.
@@ -106,31 +115,7 @@ fn the_default_trunk_shares_the_turn_between_its_modules_per_axis() {
             previous = q;
         }
     }
-    let pose = Pose {
-        root_position_m: DVec3::new(0.0, 0.0, 0.9),
-        local_rotations: local,
-    };
-    let still = VirtualSuit::new(
-        standing(&dims, 0.0),
-        dims.clone(),
-        layout.clone(),
-        &mountings,
-    );
-    let bent_suit = VirtualSuit::new(Still(pose), dims.clone(), layout.clone(), &mountings);
-    let mut solver = Solver::new(dims, &layout, 120.0, SolverConfig::default()).unwrap();
-    solver
-        .calibrate(&frame(&still, 0).modules, CalibrationPose::NPose)
-        .unwrap();
-    let mut out = empty_parts();
-    let truth = frame(&bent_suit, 1);
-    solver.solve(&truth.modules, &mut out).unwrap();
-    for bone in [BoneId::SPINE, BoneId::SPINE1, BoneId::NECK, BoneId::NECK1] {
-        let e = angle_deg(
-            out[bone.index()].orientation.into(),
-            truth.part(bone).orientation.into(),
-        );
-        assert!(e < 0.05, "{bone}: {e}°");
-    }
+    let (out, _) = solve_trunk(local, 23, SolverConfig::default());
     // A bend forward: Spine1 goes beyond the chest, whose own joint turns back.
     let pitch = |b: BoneId| {
         let hips = Quat::from(out[BoneId::HIPS.index()].orientation);
