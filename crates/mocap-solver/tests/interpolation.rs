@@ -12,7 +12,7 @@ use mocap_solver::{CalibrationPose, Solver, SolverConfig, TrunkConfig};
 /// frame of the suit held still in `local` (hips 0.9 m up), and checks that the spine's and the
 /// neck's parts without a module are where the truth has them: the solved parts and the truth.
 fn solve_trunk(
-    local: [DQuat; BoneId::COUNT],
+    local: &[DQuat; BoneId::COUNT],
     seed: u64,
     config: SolverConfig,
 ) -> ([BodyPartState; BoneId::COUNT], Frame) {
@@ -21,7 +21,7 @@ fn solve_trunk(
     let mountings = random_mountings(layout.len(), seed);
     let pose = Pose {
         root_position_m: DVec3::new(0.0, 0.0, 0.9),
-        local_rotations: local,
+        local_rotations: *local,
     };
     let still = VirtualSuit::new(
         standing(&dims, 0.0),
@@ -65,7 +65,7 @@ fn an_even_trunk_slerps_spine_and_neck_between_sensored_parts_and_fingers_follow
         trunk: TrunkConfig::even(),
         ..SolverConfig::default()
     };
-    let (out, truth) = solve_trunk(local, 21, config);
+    let (out, truth) = solve_trunk(&local, 21, config);
     let hand = Quat::from(out[BoneId::RIGHT_HAND.index()].orientation);
     for bone in BoneId::all().filter(|b| b.is_finger()) {
         let parent_side = if bone.get() < 36 {
@@ -115,7 +115,7 @@ fn the_default_trunk_shares_the_turn_between_its_modules_per_axis() {
             previous = q;
         }
     }
-    let (out, _) = solve_trunk(local, 23, SolverConfig::default());
+    let (out, _) = solve_trunk(&local, 23, SolverConfig::default());
     // A bend forward: Spine1 goes beyond the chest, whose own joint turns back.
     let pitch = |b: BoneId| {
         let hips = Quat::from(out[BoneId::HIPS.index()].orientation);
