@@ -285,9 +285,9 @@ pub struct AvatarConfig {
     /// default 1, 0 only while stationary.
     #[serde(default = "default_pivot_turn")]
     pub foot_pivot_turn_rad_s: f32,
-    /// Root translation: a fall begins when the hips module's specific force drops under this,
-    /// and the body is in the air once the fall lifts the feet off the floor (docs/solver.md,
-    /// "Flight"), g; default 0.3, 0 keeps the lowest foot on the floor always.
+    /// Root translation: a fall begins when the hips module's vertical specific force drops
+    /// under this, and the body is in the air once the fall lifts the feet off the floor
+    /// (docs/solver.md, "Flight"), g; default 0.3, 0 keeps the lowest foot on the floor always.
     #[serde(default = "default_airborne_below")]
     pub root_airborne_below_g: f32,
     /// How the spine and the neck turn between the chest module and the hips' and the head's
@@ -465,8 +465,6 @@ fn seconds(
 }
 
 const MAX_RATE_HZ: f32 = 2000.0;
-/// The largest share of a turn one trunk part may carry, either way.
-const MAX_TRUNK_SHARE: f32 = 2.0;
 
 impl Config {
     /// Reads and validates a config file.
@@ -841,18 +839,12 @@ impl AvatarConfig {
                 ));
             }
         }
-        for (chain, shares) in [("spine", self.trunk.spine), ("neck", self.trunk.neck)] {
-            for (part, share) in shares.iter().enumerate() {
-                for (axis, &value) in share.iter().enumerate() {
-                    if !(-MAX_TRUNK_SHARE..=MAX_TRUNK_SHARE).contains(&value) {
-                        return Err(invalid(
-                            format!("avatar[{i}].trunk.{chain}[{part}][{axis}]"),
-                            value,
-                            format!("allowed: -{MAX_TRUNK_SHARE}..={MAX_TRUNK_SHARE}"),
-                        ));
-                    }
-                }
-            }
+        if let Some((key, value)) = self.trunk.out_of_range() {
+            return Err(invalid(
+                format!("avatar[{i}].trunk.{key}"),
+                value,
+                format!("allowed: -{0}..={0}", TrunkConfig::MAX_SHARE),
+            ));
         }
         Ok(())
     }

@@ -73,7 +73,7 @@ impl DaemonMetrics {
         )?;
         let flagged = registry.counter_family(
             "mocap_module_readings_flagged_total",
-            "Valid module readings the hub flagged, per avatar and flag: a saturated gyroscope, accelerometer or magnetometer axis, or a stale (repeated) reading. Flagged accelerometer and magnetometer readings are left out of the fusion's corrections.",
+            "Valid module readings the hub flagged, per avatar and flag: a saturated gyroscope, accelerometer or magnetometer axis, or a stale (repeated) reading. Saturated or stale accelerometer and magnetometer readings are left out of the fusion's corrections; a saturated gyroscope, and records the hub fused itself, are counted only.",
             &["avatar", "flag"],
         )?;
         let build = registry.gauge_family(

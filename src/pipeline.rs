@@ -265,8 +265,8 @@ impl AvatarPipeline {
         dt_s: f32,
     ) -> Quat {
         // A clipped axis points the reading away from gravity (or the field), and a stale one
-        // says nothing new: the filter turns on the gyroscope alone for that sample. The solver
-        // still sees the reading; a clipped one is at least that large.
+        // says nothing new: the filter leaves that sensor out of this sample's corrections. The
+        // solver still sees the reading; a clipped one is at least that large.
         let stale = record.status.contains(ModuleStatus::STALE);
         let fused_accel = if stale || record.status.contains(ModuleStatus::ACCEL_SATURATED) {
             Vec3::NAN

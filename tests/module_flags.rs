@@ -13,14 +13,19 @@ use mocapd::{AvatarPipeline, DaemonMetrics};
 
 const RATE_HZ: f32 = 100.0;
 
-/// Module indices of the layout that read a sideways specific force after the first second.
-const CLIPPED: usize = 0;
-const STALE: usize = 1;
-const UNFLAGGED: usize = 2;
+/// Module indices of the layout that read a sideways specific force from these ticks on (of
+/// 300): one flagged as saturated, one as stale, one unflagged.
+const CLIPPED: (usize, u64) = (0, 100);
+const STALE: (usize, u64) = (1, 120);
+const UNFLAGGED: (usize, u64) = (2, 100);
+/// Modules flagged `GYRO_SATURATED` and `MAG_SATURATED` from these ticks on, reading level: counted,
+/// each a different number of times.
+const GYRO_CLIPPED: (usize, u64) = (3, 150);
+const MAG_CLIPPED: (usize, u64) = (4, 250);
 
-/// How far each module's fused orientation tilts from level after the hub sends, for two
-/// seconds, a specific force 45° off the vertical on three modules: one flagged as saturated,
-/// one as stale, one unflagged. Every module reads no rotation throughout.
+/// How far each module's fused orientation tilts from level after the hub sends, for the last
+/// two seconds or less, a specific force 45° off the vertical on three modules (`CLIPPED`,
+/// `STALE`, `UNFLAGGED`), and the flag counts. Every module reads no rotation throughout.
 fn tilt_deg(kind: FilterKind) -> ([f32; 3], [u64; 4]) {
     let store = Store::new();
     let spec = AvatarSpec::new(AvatarId(0), RATE_HZ, 10.0);
@@ -43,12 +48,17 @@ fn tilt_deg(kind: FilterKind) -> ([f32; 3], [u64; 4]) {
     for tick in 0..300_u64 {
         let records: Vec<ModuleSample> = (0..DEFAULT_MODULE_LAYOUT.len())
             .map(|i| {
-                let late = tick >= 100 && [CLIPPED, STALE, UNFLAGGED].contains(&i);
-                let status = match i {
-                    CLIPPED if late => ModuleStatus::VALID | ModuleStatus::ACCEL_SATURATED,
-                    STALE if late => ModuleStatus::VALID | ModuleStatus::STALE,
-                    _ => ModuleStatus::VALID,
-                };
+                let from = |(module, tick_0): (usize, u64)| i == module && tick >= tick_0;
+                let late = from(CLIPPED) || from(STALE) || from(UNFLAGGED);
+                let status = [
+                    (CLIPPED, ModuleStatus::ACCEL_SATURATED),
+                    (STALE, ModuleStatus::STALE),
+                    (GYRO_CLIPPED, ModuleStatus::GYRO_SATURATED),
+                    (MAG_CLIPPED, ModuleStatus::MAG_SATURATED),
+                ]
+                .into_iter()
+                .find(|&(m, _)| from(m))
+                .map_or(ModuleStatus::VALID, |(_, f)| ModuleStatus::VALID | f);
                 ModuleSample {
                     status,
                     imu: Some(RawImu {
@@ -67,7 +77,7 @@ fn tilt_deg(kind: FilterKind) -> ([f32; 3], [u64; 4]) {
         });
     }
     let last = frames.latest().unwrap();
-    let tilt = [CLIPPED, STALE, UNFLAGGED].map(|i| {
+    let tilt = [CLIPPED, STALE, UNFLAGGED].map(|(i, _)| {
         let q = Quat::from(last.modules[i].orientation).normalize();
         (q * glam::Vec3::Z)
             .angle_between(glam::Vec3::Z)
@@ -96,5 +106,5 @@ fn a_saturated_or_stale_accelerometer_does_not_tilt_the_module() {
 #[test]
 fn flagged_readings_are_counted_per_flag() {
     let (_, [gyro, accel, mag, stale]) = tilt_deg(FilterKind::Vqf);
-    assert_eq!((gyro, accel, mag, stale), (0, 200, 0, 200));
+    assert_eq!((gyro, accel, mag, stale), (150, 200, 50, 180));
 }

@@ -47,7 +47,8 @@ struct Args {
 
 /// `even`, or twelve shares: Spine, Spine1, Neck, Neck1, each x, y, z.
 fn trunk(value: Option<String>) -> Result<TrunkConfig, String> {
-    const USAGE: &str = "--trunk needs `even` or twelve comma-separated shares in -2..=2";
+    const USAGE: &str = "--trunk needs `even` or twelve comma-separated shares in -2..=2 \
+                         (TrunkConfig::MAX_SHARE)";
     let value = value.ok_or(USAGE)?;
     if value == "even" {
         return Ok(TrunkConfig::even());
@@ -58,7 +59,8 @@ fn trunk(value: Option<String>) -> Result<TrunkConfig, String> {
         .collect::<Result<_, _>>()
         .map_err(|_| USAGE)?;
     let v = <[f32; 12]>::try_from(shares).map_err(|_| USAGE)?;
-    if !v.iter().all(|x| (-2.0..=2.0).contains(x)) {
+    let max = TrunkConfig::MAX_SHARE;
+    if !v.iter().all(|x| (-max..=max).contains(x)) {
         return Err(USAGE.into());
     }
     Ok(TrunkConfig {

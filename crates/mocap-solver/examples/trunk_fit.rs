@@ -146,10 +146,12 @@ fn main() -> ExitCode {
         clips.len()
     );
     println!("[avatar.trunk]");
-    for ((name, parts), (samples, current)) in CHAINS
-        .iter()
-        .zip(pooled.iter().zip([in_use.spine, in_use.neck]))
-    {
+    let even = TrunkConfig::even();
+    for ((name, parts), (samples, (current, even))) in CHAINS.iter().zip(
+        pooled
+            .iter()
+            .zip([(in_use.spine, even.spine), (in_use.neck, even.neck)]),
+    ) {
         let Some(shares) = fit(samples) else {
             eprintln!("the clips hold no {name} turn on some axis to fit");
             return ExitCode::from(2);
@@ -158,8 +160,11 @@ fn main() -> ExitCode {
             "{name} = [[{:.2}, {:.2}, {:.2}], [{:.2}, {:.2}, {:.2}]]",
             shares[0][0], shares[0][1], shares[0][2], shares[1][0], shares[1][1], shares[1][2]
         );
-        let even = widen(TrunkConfig::even().spine);
-        for (label, s) in [("fit", shares), ("in use", widen(current)), ("even", even)] {
+        for (label, s) in [
+            ("fit", shares),
+            ("in use", widen(current)),
+            ("even", widen(even)),
+        ] {
             let r = residual_deg(samples, s);
             println!(
                 "#   {label:6} residual RMS: {} {:.2}°, {} {:.2}°",

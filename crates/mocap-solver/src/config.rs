@@ -183,11 +183,13 @@ pub struct ContactConfig {
     /// flat at a steady speed, and so reads stationary for a frame, from jolting the root.
     /// Default 48; 0 = no bound.
     pub planted_tolerance_m_s2: f32,
-    /// A fall begins when the hips module's specific force drops under this (free fall reads 0)
-    /// while no foot module is stationary, and lasts while it stays under. The root's height is
-    /// then integrated from the hips module; once the fall has lifted the lowest foot point off
-    /// the floor the body is in the air: no foot supports it and the root flies on the hips
-    /// module's acceleration. g; default 0.3; 0 = never (the lowest foot is always on the floor).
+    /// A fall begins when the vertical part of the hips module's specific force drops under this
+    /// (free fall reads 0) while no foot module is stationary, and lasts while that force,
+    /// averaged since the fall began, stays under this and the force itself under 1 g. The
+    /// root's height is then integrated from the hips module; once the fall has lifted the
+    /// lowest foot point 3 cm off the floor the body is in the air: no foot supports it and the
+    /// root flies on the hips module's acceleration (docs/solver.md, *Flight*). g; default 0.3;
+    /// 0 = never (the lowest foot is always on the floor).
     pub airborne_below_g: f32,
 }
 
@@ -229,6 +231,26 @@ pub struct TrunkConfig {
 }
 
 impl TrunkConfig {
+    /// The largest share of a turn one part may carry, either way.
+    pub const MAX_SHARE: f32 = 2.0;
+
+    /// The first share outside ±[`TrunkConfig::MAX_SHARE`] (or not a number), as its key
+    /// (`spine[part][axis]` or `neck[part][axis]`) and value.
+    #[must_use]
+    pub fn out_of_range(&self) -> Option<(String, f32)> {
+        [("spine", &self.spine), ("neck", &self.neck)]
+            .into_iter()
+            .flat_map(|(chain, shares)| {
+                shares.iter().enumerate().flat_map(move |(part, share)| {
+                    share
+                        .iter()
+                        .enumerate()
+                        .map(move |(axis, &v)| (format!("{chain}[{part}][{axis}]"), v))
+                })
+            })
+            .find(|(_, v)| !(-Self::MAX_SHARE..=Self::MAX_SHARE).contains(v))
+    }
+
     /// Every part in between spaced evenly: shares 1/3 and 2/3 on every axis.
     #[must_use]
     pub const fn even() -> Self {

@@ -7,7 +7,8 @@ use mocap_core::{
 
 use crate::calibration::{Stillness, compute, motion, motion_of};
 use crate::{
-    Calibration, CalibrationPose, CalibrationState, FootGeometry, Result, SolverConfig, SolverError,
+    Calibration, CalibrationPose, CalibrationState, FootGeometry, Result, SolverConfig,
+    SolverError, TrunkConfig,
 };
 
 const NO_SLOT: u8 = u8::MAX;
@@ -103,6 +104,8 @@ struct Root {
     /// While the hips module reads free fall: the root's height and vertical velocity
     /// integrated from its specific force since the fall began, and how long it has lasted.
     fall: Option<Fall>,
+    /// Whether the root took a fall's height last frame (see [`Solver::place_vertically`]).
+    lifted: bool,
     started: bool,
 }
 
@@ -123,9 +126,9 @@ const AIRBORNE_AFTER_S: f32 = 0.015;
 /// the fall's height, m: a body that drops onto planted feet falls as fast as its feet let it, and
 /// stays down.
 const AIRBORNE_CLEARANCE_M: f32 = 0.01;
-/// How far for the body to be in flight, no foot supporting it, m: a pelvis module turning fast
-/// reads a vertical specific force of its own (its lever arm), which a fall from the floor follows
-/// a centimetre or two, not more.
+/// How far above the floor rule a fall must have lifted the lowest foot point for the body to be
+/// in flight, no foot supporting it, m: a fall begun on a fast-turning pelvis module's own
+/// vertical reading (its lever arm) rises a centimetre or two, not more.
 const FLIGHT_CLEARANCE_M: f32 = 0.03;
 /// The time constant with which the hips module's vertical velocity is drawn toward the one the
 /// lowest foot on the floor gives, s: short, so that the accelerometer's drift stays small, and
@@ -233,6 +236,12 @@ impl Solver {
         }
         if layout.is_empty() {
             return Err(SolverError::Config("the module layout is empty".into()));
+        }
+        if let Some((key, v)) = config.trunk.out_of_range() {
+            let max = TrunkConfig::MAX_SHARE;
+            return Err(SolverError::Config(format!(
+                "trunk.{key} = {v}: must be within -{max}..={max}"
+            )));
         }
         let mut slot_of = [NO_SLOT; BoneId::COUNT];
         for (slot, &bone) in layout.iter().enumerate() {
@@ -705,14 +714,24 @@ impl Solver {
         lift_m: Option<f32>,
         was_started: bool,
     ) {
+        let lifted = lift_m.is_some_and(|h| h > AIRBORNE_CLEARANCE_M);
         let height_m = match self.root.fall {
-            Some(fall) if lift_m.is_some_and(|h| h > AIRBORNE_CLEARANCE_M) => fall.height_m,
+            Some(fall) if lifted => fall.height_m,
             _ => floor_m,
         };
-        if was_started {
+        if was_started && self.root.lifted && !lifted {
+            // A fall that ended above the floor rule's height: the root's step back down to it is
+            // no velocity, so the hips module's carries on alone for this frame.
+            let up_m_s2 = self
+                .hips_specific_force()
+                .map_or(0.0, |f| f.z - STANDARD_GRAVITY_M_S2);
+            self.root.inertial_vertical_m_s += up_m_s2 * dt_s;
+            self.root.vertical_m_s = self.root.inertial_vertical_m_s;
+        } else if was_started {
             self.root.vertical_m_s = (height_m - self.root.position_m.z) / dt_s;
             self.advance_inertial_vertical(dt_s);
         }
+        self.root.lifted = lifted;
         self.root.position_m.z = height_m;
     }
 

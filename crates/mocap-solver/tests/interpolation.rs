@@ -90,7 +90,7 @@ fn share_of(shares: [f32; 3], r: DVec3) -> DQuat {
 #[test]
 fn the_default_trunk_shares_the_turn_between_its_modules_per_axis() {
     let trunk = TrunkConfig::default();
-    // The chest bent forward, leaning left and twisted from the hips; the head nodding and
+    // The chest bent forward, leaning right and twisted from the hips; the head nodding and
     // turned from the chest. Every part in between is posed where the model puts it.
     let bend = DVec3::new(0.15, 0.35, 0.3);
     let nod = DVec3::new(-0.1, -0.25, 0.5);
@@ -147,4 +147,17 @@ fn a_missing_hips_module_follows_the_chest() {
     for b in [BoneId::HIPS, BoneId::SPINE, BoneId::SPINE1] {
         assert!(angle_deg(out[b.index()].orientation.into(), chest) < 1e-3);
     }
+}
+
+#[test]
+fn a_trunk_share_out_of_range_is_refused() {
+    let mut trunk = TrunkConfig::default();
+    trunk.neck[1][2] = f32::NAN;
+    let config = SolverConfig {
+        trunk,
+        ..SolverConfig::default()
+    };
+    let layout = DEFAULT_MODULE_LAYOUT.to_vec();
+    let e = Solver::new(BodyDimensions::default(), &layout, 120.0, config).unwrap_err();
+    assert!(e.to_string().contains("trunk.neck[1][2]"), "{e}");
 }

@@ -5,7 +5,7 @@
 mod common;
 
 use common::{RATE_HZ, empty_parts, frame, frames_in, suit_and_solver};
-use glam::{DQuat, DVec3, Vec3};
+use glam::{DQuat, DVec3, Quat, Vec3};
 use mocap_core::{BodyDimensions, BoneId, STANDARD_GRAVITY_M_S2};
 use mocap_sim::{Motion, Pose, leg_ik};
 use mocap_solver::ContactConfig;
@@ -59,6 +59,8 @@ struct Jump {
     hips_z_m: f64,
     thigh_m: f64,
     shank_m: f64,
+    /// How far the body turns about the vertical in the air, rad (a half turn: π).
+    turn_rad: f64,
 }
 
 /// The hips' forward speed in the air, m/s; they gain it over the push and lose it over the
@@ -67,6 +69,17 @@ struct Jump {
 const FORWARD_M_S: f64 = 0.8;
 
 impl Jump {
+    /// The hips' turn about the vertical at `t_s`: none before take-off, all of `turn_rad` from
+    /// touch-down on, at rest at both ends.
+    fn yaw_rad(&self, t_s: f64) -> f64 {
+        quintic(
+            [0.0; 3],
+            [self.turn_rad, 0.0, 0.0],
+            flight_s(),
+            t_s - Self::take_off_s(),
+        )
+    }
+
     fn take_off_s() -> f64 {
         HOLD_S + CROUCH_S + PUSH_S
     }
@@ -151,14 +164,17 @@ impl Jump {
 impl Motion for Jump {
     fn pose(&self, t_s: f64) -> Pose {
         let (lift, x, forward, below) = self.at(t_s);
+        let yaw = DQuat::from_rotation_z(self.yaw_rad(t_s));
+        // The ankle's place in the turned hips' frame.
         let (thigh, shank) = leg_ik(
             DVec3::ZERO,
-            DVec3::new(forward, 0.0, -below),
+            yaw.inverse() * DVec3::new(forward, 0.0, -below),
             DVec3::X,
             self.thigh_m,
             self.shank_m,
         );
         let mut r = [DQuat::IDENTITY; BoneId::COUNT];
+        r[0] = yaw;
         for legs in [
             [BoneId::RIGHT_UP_LEG, BoneId::RIGHT_LEG, BoneId::RIGHT_FOOT],
             [BoneId::LEFT_UP_LEG, BoneId::LEFT_LEG, BoneId::LEFT_FOOT],
@@ -177,22 +193,30 @@ impl Motion for Jump {
     }
 }
 
-/// The worst height and horizontal error of the solved hips over the jump, and the error at the
-/// end, m.
-fn jump_errors(contact: ContactConfig) -> (f32, f32, f32) {
+/// The worst height and horizontal error of the solved hips over a jump turning `turn_rad` in
+/// the air, and the error at the end, m; and the largest horizontal specific force the hips
+/// module reads in the air, g.
+fn jump_errors(contact: ContactConfig, turn_rad: f64) -> (f32, f32, f32, f32) {
     let dims = BodyDimensions::default();
     let motion = Jump {
         hips_z_m: f64::from(dims.offset(BoneId::HIPS).z),
         thigh_m: f64::from(dims.segment_length(BoneId::LEFT_LEG)),
         shank_m: f64::from(dims.segment_length(BoneId::LEFT_FOOT)),
+        turn_rad,
     };
     let (suit, mut solver) = suit_and_solver(motion, contact, 5);
     let mut out = empty_parts();
     let (mut offset, mut worst_z_m, mut worst_xy_m) = (None::<Vec3>, 0.0f32, 0.0f32);
-    let mut end_error_m = 0.0;
+    let (mut end_error_m, mut sideways_g) = (0.0, 0.0f32);
+    let air = frames_in(Jump::take_off_s())..frames_in(Jump::touch_down_s());
     for k in 0..frames_in(Jump::end_s()) {
         let f = frame(&suit, k);
         assert!(solver.solve(&f.modules, &mut out).is_ok());
+        if air.contains(&k) {
+            let hips = f.modules.iter().find(|m| m.bone == BoneId::HIPS).unwrap();
+            let force = Quat::from(hips.orientation) * Vec3::from(hips.accel_g);
+            sideways_g = sideways_g.max(force.truncate().length());
+        }
         if (k as f64) < (HOLD_S - 0.5) * RATE_HZ {
             continue;
         }
@@ -205,13 +229,13 @@ fn jump_errors(contact: ContactConfig) -> (f32, f32, f32) {
         worst_xy_m = worst_xy_m.max(e.truncate().length());
         end_error_m = e.length();
     }
-    (worst_z_m, worst_xy_m, end_error_m)
+    (worst_z_m, worst_xy_m, end_error_m, sideways_g)
 }
 
 #[test]
 fn a_jump_leaves_the_floor_and_flies_on_the_hips_module() {
     let apex_m = TAKE_OFF_M_S * TAKE_OFF_M_S / (2.0 * g_m_s2());
-    let (z_m, xy_m, end_m) = jump_errors(ContactConfig::default());
+    let (z_m, xy_m, end_m, _) = jump_errors(ContactConfig::default(), 0.0);
     eprintln!(
         "apex {apex_m:.3} m: worst height error {z_m:.4} m, horizontal {xy_m:.4} m, at the end \
          {end_m:.4} m"
@@ -224,13 +248,43 @@ fn a_jump_leaves_the_floor_and_flies_on_the_hips_module() {
     assert!(end_m < 0.02, "the hips end {end_m} m off");
     // Without flight the lowest foot stays on the floor: the hips miss the whole jump, and the
     // swinging feet hold them back.
-    let (z_m, xy_m, _) = jump_errors(ContactConfig {
-        airborne_below_g: 0.0,
-        ..ContactConfig::default()
-    });
+    let (z_m, xy_m, _, _) = jump_errors(
+        ContactConfig {
+            airborne_below_g: 0.0,
+            ..ContactConfig::default()
+        },
+        0.0,
+    );
     eprintln!("without flight: worst height error {z_m:.4} m, horizontal {xy_m:.4} m");
     #[allow(clippy::cast_possible_truncation, reason = "an apex in metres")]
     let apex = apex_m as f32;
     assert!(z_m > 0.9 * apex, "{z_m} m");
     assert!(xy_m > 0.1, "{xy_m} m");
+}
+
+#[test]
+fn a_jump_with_a_half_turn_flies_on_the_vertical_force_alone() {
+    // Turning in the air swings the hips module about the hips: it reads far more than the free
+    // fall threshold sideways, and only the vertical part says the body is falling.
+    let (z_m, xy_m, end_m, sideways_g) =
+        jump_errors(ContactConfig::default(), std::f64::consts::PI);
+    eprintln!(
+        "half turn: sideways reading up to {sideways_g:.2} g; worst height error {z_m:.4} m, \
+         horizontal {xy_m:.4} m, at the end {end_m:.4} m"
+    );
+    assert!(sideways_g > 1.0, "{sideways_g} g");
+    assert!(z_m < 0.02, "the solved hips' height is off by {z_m} m");
+    // The root flies on the hips module's horizontal reading, which here is mostly the module's
+    // own swing about the hips (solver.md, *Flight*): it carries the root some 9 cm sideways.
+    assert!(xy_m < 0.15, "the hips drifted {xy_m} m sideways");
+    assert!(end_m < 0.15, "the hips end {end_m} m off");
+    // Without flight the hips miss the jump.
+    let (grounded_z_m, _, _, _) = jump_errors(
+        ContactConfig {
+            airborne_below_g: 0.0,
+            ..ContactConfig::default()
+        },
+        std::f64::consts::PI,
+    );
+    assert!(grounded_z_m > 0.09, "{grounded_z_m} m");
 }
