@@ -193,6 +193,14 @@ impl Motion for Jump {
     }
 }
 
+/// Foot contact with flight switched off: the lowest foot always on the floor.
+fn without_flight() -> ContactConfig {
+    ContactConfig {
+        airborne_below_g: 0.0,
+        ..ContactConfig::default()
+    }
+}
+
 /// The worst height and horizontal error of the solved hips over a jump turning `turn_rad` in
 /// the air, and the error at the end, m; and the largest horizontal specific force the hips
 /// module reads in the air, g.
@@ -248,13 +256,7 @@ fn a_jump_leaves_the_floor_and_flies_on_the_hips_module() {
     assert!(end_m < 0.02, "the hips end {end_m} m off");
     // Without flight the lowest foot stays on the floor: the hips miss the whole jump, and the
     // swinging feet hold them back.
-    let (z_m, xy_m, _, _) = jump_errors(
-        ContactConfig {
-            airborne_below_g: 0.0,
-            ..ContactConfig::default()
-        },
-        0.0,
-    );
+    let (z_m, xy_m, _, _) = jump_errors(without_flight(), 0.0);
     eprintln!("without flight: worst height error {z_m:.4} m, horizontal {xy_m:.4} m");
     #[allow(clippy::cast_possible_truncation, reason = "an apex in metres")]
     let apex = apex_m as f32;
@@ -279,12 +281,6 @@ fn a_jump_with_a_half_turn_flies_on_the_vertical_force_alone() {
     assert!(xy_m < 0.15, "the hips drifted {xy_m} m sideways");
     assert!(end_m < 0.15, "the hips end {end_m} m off");
     // Without flight the hips miss the jump.
-    let (grounded_z_m, _, _, _) = jump_errors(
-        ContactConfig {
-            airborne_below_g: 0.0,
-            ..ContactConfig::default()
-        },
-        std::f64::consts::PI,
-    );
+    let (grounded_z_m, _, _, _) = jump_errors(without_flight(), std::f64::consts::PI);
     assert!(grounded_z_m > 0.09, "{grounded_z_m} m");
 }
