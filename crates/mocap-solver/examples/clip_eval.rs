@@ -59,14 +59,14 @@ fn trunk(value: Option<String>) -> Result<TrunkConfig, String> {
         .collect::<Result<_, _>>()
         .map_err(|_| USAGE)?;
     let v = <[f32; 12]>::try_from(shares).map_err(|_| USAGE)?;
-    let max = TrunkConfig::MAX_SHARE;
-    if !v.iter().all(|x| (-max..=max).contains(x)) {
-        return Err(USAGE.into());
-    }
-    Ok(TrunkConfig {
+    let trunk = TrunkConfig {
         spine: [[v[0], v[1], v[2]], [v[3], v[4], v[5]]],
         neck: [[v[6], v[7], v[8]], [v[9], v[10], v[11]]],
-    })
+    };
+    match trunk.out_of_range() {
+        Some(_) => Err(USAGE.into()),
+        None => Ok(trunk),
+    }
 }
 
 /// The value after a setting's flag: `unit` in 0..=`max` (0 turns the setting off).

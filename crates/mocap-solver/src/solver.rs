@@ -719,26 +719,26 @@ impl Solver {
             Some(fall) if lifted => fall.height_m,
             _ => floor_m,
         };
-        if was_started && self.root.lifted && !lifted {
+        if was_started {
             // A fall that ended above the floor rule's height: the root's step back down to it is
             // no velocity, so the hips module's carries on alone for this frame.
-            let up_m_s2 = self
-                .hips_specific_force()
-                .map_or(0.0, |f| f.z - STANDARD_GRAVITY_M_S2);
-            self.root.inertial_vertical_m_s += up_m_s2 * dt_s;
-            self.root.vertical_m_s = self.root.inertial_vertical_m_s;
-        } else if was_started {
-            self.root.vertical_m_s = (height_m - self.root.position_m.z) / dt_s;
-            self.advance_inertial_vertical(dt_s);
+            let dropped = self.root.lifted && !lifted;
+            if !dropped {
+                self.root.vertical_m_s = (height_m - self.root.position_m.z) / dt_s;
+            }
+            self.advance_inertial_vertical(dt_s, !dropped);
+            if dropped {
+                self.root.vertical_m_s = self.root.inertial_vertical_m_s;
+            }
         }
         self.root.lifted = lifted;
         self.root.position_m.z = height_m;
     }
 
     /// Advances [`Root::inertial_vertical_m_s`] by one frame: the fall's speed while one goes on;
-    /// otherwise the hips module's vertical acceleration integrated, drawn toward the speed the
-    /// root's heights give.
-    fn advance_inertial_vertical(&mut self, dt_s: f32) {
+    /// otherwise the hips module's vertical acceleration integrated and, if `blend`, drawn toward
+    /// the speed the root's heights give.
+    fn advance_inertial_vertical(&mut self, dt_s: f32, blend: bool) {
         if let Some(fall) = self.root.fall {
             self.root.inertial_vertical_m_s = fall.vertical_m_s;
             return;
@@ -747,6 +747,10 @@ impl Solver {
             .hips_specific_force()
             .map_or(0.0, |f| f.z - STANDARD_GRAVITY_M_S2);
         let predicted = self.root.inertial_vertical_m_s + up_m_s2 * dt_s;
+        if !blend {
+            self.root.inertial_vertical_m_s = predicted;
+            return;
+        }
         // The frame's velocity from positions is its mean, half a frame back.
         let from_positions = self.root.vertical_m_s + 0.5 * up_m_s2 * dt_s;
         self.root.inertial_vertical_m_s =
