@@ -203,7 +203,10 @@ pub struct Solver {
     // Per module slot: latest orientation, whether the latest frame had a valid sample.
     latest: Vec<Quat>,
     fresh: Vec<bool>,
+    // Whether each foot module read stationary on this sample and the last (the support rule),
+    // and on this sample alone.
     foot_still: [bool; 2],
+    foot_still_now: [bool; 2],
     // Each foot module's angular rate (rad/s) and specific force (g), module frame, in the
     // latest frame, if valid.
     foot_imu: [Option<(Vec3, Vec3)>; 2],
@@ -318,6 +321,7 @@ impl Solver {
             latest: vec![Quat::IDENTITY; n],
             fresh: vec![false; n],
             foot_still: [false; 2],
+            foot_still_now: [false; 2],
             foot_imu: [None; 2],
             hips_accel_g: None,
             stillness: Stillness::new(config.stillness, n),
@@ -378,7 +382,9 @@ impl Solver {
     fn ingest(&mut self, samples: &[ModuleSample]) {
         self.fresh.iter_mut().for_each(|f| *f = false);
         let mut still = true;
+        let was_still = self.foot_still_now;
         self.foot_still = [false; 2];
+        self.foot_still_now = [false; 2];
         self.foot_imu = [None; 2];
         self.hips_accel_g = None;
         for s in samples {
@@ -402,8 +408,11 @@ impl Solver {
             if let Some(f) = FEET.iter().position(|&b| b == s.bone) {
                 let c = &self.config.contact;
                 let (gyro, accel) = (Vec3::from(s.gyro_rad_s), Vec3::from(s.accel_g));
-                self.foot_still[f] = gyro.length() < c.gyro_threshold_rad_s
+                self.foot_still_now[f] = gyro.length() < c.gyro_threshold_rad_s
                     && (accel.length() - 1.0).abs() < c.accel_tolerance_g;
+                // A foot that lifts or swings slowly passes through a sample that reads
+                // stationary (its specific force crossing 1 g): one such sample is no support.
+                self.foot_still[f] = self.foot_still_now[f] && was_still[f];
                 self.foot_imu[f] =
                     Some((gyro, accel)).filter(|_| gyro.is_finite() && accel.is_finite());
             }
@@ -799,7 +808,7 @@ impl Solver {
         // own.
         let turning = motion
             .filter(|m| {
-                cost.accel > 0.0 && (self.foot_still[f] || m.omega.z.abs() > cost.turn_rad_s)
+                cost.accel > 0.0 && (self.foot_still_now[f] || m.omega.z.abs() > cost.turn_rad_s)
             })
             .map(|m| {
                 let e0 = (m.accel - m.about_pivot(now.ankle - now.heel)).truncate();

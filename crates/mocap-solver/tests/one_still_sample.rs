@@ -1,0 +1,92 @@
+//! One sample on which a swinging foot's module reads stationary, while the planted foot's
+//! module reads a jolt (a recording's jitter, a knock): the swinging foot does not support the
+//! body for that sample, and the still hips stay where they are. A foot module is taken to be
+//! stationary for the support rule once it has read so on two samples in a row.
+
+mod common;
+
+use common::{
+    RATE_HZ, empty_parts, frame, frames_in, lift_right_foot, smoothstep, suit_and_solver,
+};
+use glam::{DQuat, DVec3, Quat, Vec3};
+use mocap_core::{BodyDimensions, BoneId};
+use mocap_sim::{Motion, Pose};
+use mocap_solver::ContactConfig;
+
+const HOLD_S: f64 = 2.0;
+const LIFT_S: f64 = 1.0;
+/// How far the right leg is lifted (`lift_right_foot`): its foot some 2 cm off the floor, within
+/// the support rule's height tolerance of the planted one.
+const LIFT: f64 = 0.3;
+const SWING_START_S: f64 = HOLD_S + LIFT_S + 0.5;
+/// The right leg swings forward and back about the hip at this amplitude and rate: some 2.8 rad/s
+/// through the middle of the swing, so its foot's module is not stationary there.
+const SWING_RAD: f64 = 0.3;
+const SWING_HZ: f64 = 1.5;
+/// The sample that reads wrong: the right leg passing the vertical, fastest, a second swing in.
+const GLITCH_S: f64 = SWING_START_S + 1.0 / SWING_HZ;
+const END_S: f64 = GLITCH_S + 0.5;
+
+/// Stands, lifts the right foot a little, then swings the right leg; the hips stay still.
+struct Swing {
+    hips_z_m: f64,
+}
+
+impl Motion for Swing {
+    fn pose(&self, t_s: f64) -> Pose {
+        let mut r = [DQuat::IDENTITY; BoneId::COUNT];
+        lift_right_foot(&mut r, LIFT * smoothstep((t_s - HOLD_S) / LIFT_S));
+        let phase = std::f64::consts::TAU * SWING_HZ * (t_s - SWING_START_S).max(0.0);
+        let i = BoneId::RIGHT_UP_LEG.index();
+        r[i] = DQuat::from_rotation_y(SWING_RAD * phase.sin()) * r[i];
+        Pose {
+            root_position_m: DVec3::new(0.0, 0.0, self.hips_z_m),
+            local_rotations: r,
+        }
+    }
+}
+
+#[test]
+fn one_stationary_sample_of_a_swinging_foot_is_no_support() {
+    let dims = BodyDimensions::default();
+    let motion = Swing {
+        hips_z_m: f64::from(dims.offset(BoneId::HIPS).z),
+    };
+    let (suit, mut solver) = suit_and_solver(motion, ContactConfig::default(), 4);
+    let mut out = empty_parts();
+    #[allow(
+        clippy::cast_possible_truncation,
+        clippy::cast_sign_loss,
+        reason = "a time in the test"
+    )]
+    let glitch = (GLITCH_S * RATE_HZ).round() as u64;
+    let (mut before, mut worst_m) = (None::<Vec3>, 0.0f32);
+    for k in 0..frames_in(END_S) {
+        let mut f = frame(&suit, k);
+        if k == glitch {
+            for m in &mut f.modules {
+                let q = Quat::from(m.orientation);
+                if m.bone == BoneId::RIGHT_FOOT {
+                    // Still and level, as far as this one sample says.
+                    m.gyro_rad_s = Vec3::ZERO.into();
+                    m.accel_g = (q.inverse() * Vec3::Z).into();
+                } else if m.bone == BoneId::LEFT_FOOT {
+                    m.accel_g = (q.inverse() * Vec3::new(0.5, 0.0, 1.3)).into();
+                }
+            }
+        }
+        assert!(solver.solve(&f.modules, &mut out).is_ok());
+        let hips = Vec3::from(out[0].position_m);
+        if k + 1 == glitch {
+            before = Some(hips);
+        }
+        if let Some(b) = before.filter(|_| k >= glitch) {
+            worst_m = worst_m.max((hips - b).truncate().length());
+        }
+    }
+    eprintln!("the hips moved up to {worst_m:.5} m after the sample");
+    // Taking that sample's reading alone, the swinging foot was the support for it and moved the
+    // hips 3.3 mm (the planted bound's worth in one frame); now 0.8 mm, the planted foot's own
+    // reading of the jolt.
+    assert!(worst_m < 0.0015, "the hips moved {worst_m} m");
+}
