@@ -180,7 +180,7 @@ pub struct ContactConfig {
     /// While a supporting foot's module is stationary, how fast it may change the root's
     /// velocity beyond what the hips module's acceleration says, m/s²: far above what a planted
     /// foot asks of a body (the hips reach a few g on landing), but it keeps a foot that swings
-    /// flat at a steady speed, and so reads stationary for a frame, from jolting the root.
+    /// flat at a steady speed, and so reads stationary for some frames, from jolting the root.
     /// Default 48; 0 = no bound.
     pub planted_tolerance_m_s2: f32,
     /// A fall begins when the vertical part of the hips module's specific force drops under this

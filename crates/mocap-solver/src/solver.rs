@@ -204,7 +204,9 @@ pub struct Solver {
     latest: Vec<Quat>,
     fresh: Vec<bool>,
     // Whether each foot module read stationary on this sample and the last (the support rule),
-    // and on this sample alone.
+    // and on this sample alone (the fall's start, the pivot's accelerometer term). The last is
+    // the last sample received: frames lost on the wire do not break the pair, an invalid or
+    // missing sample does.
     foot_still: [bool; 2],
     foot_still_now: [bool; 2],
     // Each foot module's angular rate (rad/s) and specific force (g), module frame, in the
@@ -411,7 +413,8 @@ impl Solver {
                 self.foot_still_now[f] = gyro.length() < c.gyro_threshold_rad_s
                     && (accel.length() - 1.0).abs() < c.accel_tolerance_g;
                 // A foot that lifts or swings slowly passes through a sample that reads
-                // stationary (its specific force crossing 1 g): one such sample is no support.
+                // stationary (its specific force crossing 1 g): one such sample does not make it
+                // a stationary support.
                 self.foot_still[f] = self.foot_still_now[f] && was_still[f];
                 self.foot_imu[f] =
                     Some((gyro, accel)).filter(|_| gyro.is_finite() && accel.is_finite());
@@ -657,7 +660,7 @@ impl Solver {
     /// once it has lasted [`AIRBORNE_AFTER_S`].
     fn advance_fall(&mut self, dt_s: f32, floor_m: f32) -> Option<f32> {
         let limit_m_s2 = self.config.contact.airborne_below_g * STANDARD_GRAVITY_M_S2;
-        let planted = self.foot_still[0] || self.foot_still[1];
+        let planted = self.foot_still_now[0] || self.foot_still_now[1];
         let Some(force) = self.hips_specific_force().filter(|_| limit_m_s2 > 0.0) else {
             self.root.fall = None;
             return None;
@@ -879,8 +882,8 @@ impl Solver {
         } else if self.root.started {
             let c = &self.config.contact;
             // A foot supports the body when its module is stationary (specific force ≈ 1 g, low
-            // angular rate) and its lowest point is near the lowest foot point; with no such
-            // foot, the lowest foot does.
+            // angular rate, on two samples in a row) and its lowest point is near the lowest foot
+            // point; with no such foot, the lowest foot does.
             //
             // Each supporting foot proposes the root shift that keeps one point of its sole
             // (heel to ball) fixed. Which point: the one whose proposal best continues the

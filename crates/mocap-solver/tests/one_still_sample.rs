@@ -1,7 +1,8 @@
 //! One sample on which a swinging foot's module reads stationary, while the planted foot's
-//! module reads a jolt (a recording's jitter, a knock): the swinging foot does not support the
-//! body for that sample, and the still hips stay where they are. A foot module is taken to be
-//! stationary for the support rule once it has read so on two samples in a row.
+//! module reads a jolt (a recording's jitter, a knock): the swinging foot, held level 2 cm above
+//! the floor, does not support the body for that sample, the planted one (the lowest) does, and
+//! the still hips stay where they are. A foot module is taken to be stationary for the support
+//! rule once it has read so on two samples in a row.
 
 mod common;
 
@@ -15,19 +16,21 @@ use mocap_solver::ContactConfig;
 
 const HOLD_S: f64 = 2.0;
 const LIFT_S: f64 = 1.0;
-/// How far the right leg is lifted (`lift_right_foot`): its foot some 2 cm off the floor, within
-/// the support rule's height tolerance of the planted one.
+/// How far the right leg is lifted (`lift_right_foot`): its foot, held level, some 2 cm off the
+/// floor, within the support rule's height tolerance of the planted one but not the lowest.
 const LIFT: f64 = 0.3;
 const SWING_START_S: f64 = HOLD_S + LIFT_S + 0.5;
 /// The right leg swings forward and back about the hip at this amplitude and rate: some 2.8 rad/s
 /// through the middle of the swing, so its foot's module is not stationary there.
 const SWING_RAD: f64 = 0.3;
 const SWING_HZ: f64 = 1.5;
-/// The sample that reads wrong: the right leg passing the vertical, fastest, a second swing in.
+/// The sample that reads wrong: the middle of the second swing, where the leg turns fastest and
+/// its foot is lowest.
 const GLITCH_S: f64 = SWING_START_S + 1.0 / SWING_HZ;
 const END_S: f64 = GLITCH_S + 0.5;
 
-/// Stands, lifts the right foot a little, then swings the right leg; the hips stay still.
+/// Stands, lifts the right foot a little, then swings the right leg, its foot kept level; the
+/// hips stay still.
 struct Swing {
     hips_z_m: f64,
 }
@@ -35,10 +38,15 @@ struct Swing {
 impl Motion for Swing {
     fn pose(&self, t_s: f64) -> Pose {
         let mut r = [DQuat::IDENTITY; BoneId::COUNT];
-        lift_right_foot(&mut r, LIFT * smoothstep((t_s - HOLD_S) / LIFT_S));
         let phase = std::f64::consts::TAU * SWING_HZ * (t_s - SWING_START_S).max(0.0);
+        let lift = LIFT * smoothstep((t_s - HOLD_S) / LIFT_S);
+        lift_right_foot(&mut r, lift);
+        // All about the same axis: the thigh swings, and the foot turns back by the thigh's and
+        // the knee's turns (`lift_right_foot`: −0.6 and +1.4 times the lift) to stay level.
+        let swing = SWING_RAD * phase.sin();
         let i = BoneId::RIGHT_UP_LEG.index();
-        r[i] = DQuat::from_rotation_y(SWING_RAD * phase.sin()) * r[i];
+        r[i] = DQuat::from_rotation_y(swing) * r[i];
+        r[BoneId::RIGHT_FOOT.index()] = DQuat::from_rotation_y(-(swing + 0.8 * lift));
         Pose {
             root_position_m: DVec3::new(0.0, 0.0, self.hips_z_m),
             local_rotations: r,
@@ -75,18 +83,22 @@ fn one_stationary_sample_of_a_swinging_foot_is_no_support() {
                 }
             }
         }
-        assert!(solver.solve(&f.modules, &mut out).is_ok());
+        let state = solver.solve(&f.modules, &mut out);
+        assert!(state.is_ok_and(|s| s.is_calibrated()) || k < glitch / 2);
         let hips = Vec3::from(out[0].position_m);
         if k + 1 == glitch {
             before = Some(hips);
+        }
+        if k == glitch {
+            // Neither foot reads stationary on two samples: the lowest one supports.
+            assert_eq!(solver.foot_contacts(), [false, true], "right, left");
         }
         if let Some(b) = before.filter(|_| k >= glitch) {
             worst_m = worst_m.max((hips - b).truncate().length());
         }
     }
     eprintln!("the hips moved up to {worst_m:.5} m after the sample");
-    // Taking that sample's reading alone, the swinging foot was the support for it and moved the
-    // hips 3.3 mm (the planted bound's worth in one frame); now 0.8 mm, the planted foot's own
-    // reading of the jolt.
-    assert!(worst_m < 0.0015, "the hips moved {worst_m} m");
+    // Taking that sample's reading alone, the swinging foot was the stationary support for it and
+    // moved the hips 3.3 mm (the planted bound's worth in one frame).
+    assert!(worst_m < 0.0005, "the hips moved {worst_m} m");
 }
