@@ -39,14 +39,12 @@ impl Motion for Swing {
     fn pose(&self, t_s: f64) -> Pose {
         let mut r = [DQuat::IDENTITY; BoneId::COUNT];
         let phase = std::f64::consts::TAU * SWING_HZ * (t_s - SWING_START_S).max(0.0);
-        let lift = LIFT * smoothstep((t_s - HOLD_S) / LIFT_S);
-        lift_right_foot(&mut r, lift);
-        // All about the same axis: the thigh swings, and the foot turns back by the thigh's and
-        // the knee's turns (`lift_right_foot`: −0.6 and +1.4 times the lift) to stay level.
-        let swing = SWING_RAD * phase.sin();
-        let i = BoneId::RIGHT_UP_LEG.index();
-        r[i] = DQuat::from_rotation_y(swing) * r[i];
-        r[BoneId::RIGHT_FOOT.index()] = DQuat::from_rotation_y(-(swing + 0.8 * lift));
+        lift_right_foot(&mut r, LIFT * smoothstep((t_s - HOLD_S) / LIFT_S));
+        // The thigh swings, and the foot turns back by the thigh's and the knee's turns to stay
+        // level.
+        let (hip, knee) = (BoneId::RIGHT_UP_LEG.index(), BoneId::RIGHT_LEG.index());
+        r[hip] = DQuat::from_rotation_y(SWING_RAD * phase.sin()) * r[hip];
+        r[BoneId::RIGHT_FOOT.index()] = (r[hip] * r[knee]).inverse();
         Pose {
             root_position_m: DVec3::new(0.0, 0.0, self.hips_z_m),
             local_rotations: r,
