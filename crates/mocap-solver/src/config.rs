@@ -141,8 +141,9 @@ impl FootGeometry {
 
 /// Foot-contact detection: a foot supports the body when its module is stationary (specific
 /// force ≈ 1 g and a low angular rate, on two samples in a row) and its lowest point is near the
-/// lowest foot point; when no foot qualifies, the lowest foot does. Fields missing when
-/// deserialising take their defaults.
+/// lowest foot point; when no foot qualifies, the lowest foot does, and a qualifying foot above
+/// the lowest one takes over from it (when it alone supported the body) only if no less planted.
+/// Fields missing when deserialising take their defaults.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct ContactConfig {

@@ -56,14 +56,15 @@ fn chain_child(bone: BoneId) -> Option<BoneId> {
     }
 }
 
-/// Of two stationary-reading feet, the one not planted (0 right, 1 left), if any. Two planted
-/// feet move the root alike, so when their proposals part by more than [`PLANTED_AGREEMENT`]
-/// of the speed scale one of them is not planted: the one whose proposal departs further from
-/// the prediction (`departure_m`, in units of `speed_scale_m`) and whose module turns faster
-/// (`turn_rad_s`, in units of `turn_scale_rad_s`; 0: the turn rate takes no part), squares
-/// summed. A foot that drags or rises on its toes while turning under the stationary rate
-/// still turns faster than a foot flat on the floor, and the prediction alone may have
-/// followed it for a few frames.
+/// Of two feet taken for supports (two stationary-reading ones, or a stationary-reading one and
+/// the lowest foot, which supported the body alone), the one not planted (0 right, 1 left), if
+/// any. Two planted feet move the root alike, so when their proposals part by more than
+/// [`PLANTED_AGREEMENT`] of the speed scale one of them is not planted: the one whose proposal
+/// departs further from the prediction (`departure_m`, in units of `speed_scale_m`) and whose
+/// module turns faster (`turn_rad_s`, in units of `turn_scale_rad_s`; 0: the turn rate takes no
+/// part), squares summed. A foot that drags or rises on its toes while turning under the
+/// stationary rate still turns faster than a foot flat on the floor, and the prediction alone
+/// may have followed it for a few frames.
 fn less_planted(
     departure_m: [glam::Vec2; 2],
     turn_rad_s: [f32; 2],
@@ -83,6 +84,11 @@ fn less_planted(
         d * d + w * w
     };
     Some(usize::from(cost(1) > cost(0)))
+}
+
+/// The contacts of foot `f` (0 right, 1 left) alone.
+fn contact_of(f: usize) -> [bool; 2] {
+    [f == 0, f == 1]
 }
 
 /// Per-frame state of the root translation.
@@ -848,6 +854,44 @@ impl Solver {
         }
     }
 
+    /// Which feet support the body this frame (see the comment in [`Solver::solve_positions`]),
+    /// from the feet's lowest points relative to the hips, the lowest of them (`floor_rel`), how
+    /// far each foot's proposal departs from the prediction (m) and the feet's angular velocities.
+    fn support(
+        &self,
+        lowest: [f32; 2],
+        floor_rel: f32,
+        departure: [glam::Vec2; 2],
+        omega: [Option<Vec3>; 2],
+        speed_scale: f32,
+    ) -> [bool; 2] {
+        let c = &self.config.contact;
+        let mut support =
+            [0, 1].map(|f| self.foot_still[f] && lowest[f] <= floor_rel + c.height_tolerance_m);
+        let lowest_foot = usize::from(lowest[1] < lowest[0]);
+        let turn_rad_s = omega.map(|w| w.map_or(0.0, Vec3::length));
+        let less_planted =
+            || less_planted(departure, turn_rad_s, speed_scale, c.gyro_threshold_rad_s);
+        if !support[0] && !support[1] {
+            support[lowest_foot] = true;
+        } else if !support[lowest_foot] && self.contacts == contact_of(lowest_foot) {
+            // The lowest foot alone supported the body, and its module no longer reads
+            // stationary (a floor's jolt, a recording's jitter) while the other foot's, above it,
+            // does: a foot swinging flat at a steady speed reads stationary too. The other takes
+            // over only if it is no less planted.
+            if less_planted() == Some(1 - lowest_foot) {
+                support = contact_of(lowest_foot);
+            }
+        }
+        // Two planted feet move the root alike (see `less_planted`).
+        if support[0] && support[1] {
+            if let Some(off) = less_planted() {
+                support[off] = false;
+            }
+        }
+        support
+    }
+
     /// Root translation from foot contact, then every key point by forward kinematics.
     fn solve_positions(&mut self, dt_s: f32) {
         let relative =
@@ -883,7 +927,8 @@ impl Solver {
             let c = &self.config.contact;
             // A foot supports the body when its module is stationary (specific force ≈ 1 g, low
             // angular rate, on two samples in a row) and its lowest point is near the lowest foot
-            // point; with no such foot, the lowest foot does.
+            // point; with no such foot, the lowest foot does. A foot that qualifies above the
+            // lowest one, which alone supported the body, takes over only if no less planted.
             //
             // Each supporting foot proposes the root shift that keeps one point of its sole
             // (heel to ball) fixed. Which point: the one whose proposal best continues the
@@ -915,21 +960,13 @@ impl Solver {
             };
             let predicted = cost.predicted;
             let proposal = [0, 1].map(|f| self.pivot_proposal(f, &feet[f], &cost, motion[f]));
-            let mut support =
-                [0, 1].map(|f| self.foot_still[f] && lowest[f] <= floor_rel + c.height_tolerance_m);
-            if !support[0] && !support[1] {
-                support[usize::from(lowest[1] < lowest[0])] = true;
-            }
-            // Two planted feet move the root alike (see `less_planted`).
-            if support[0] && support[1] {
-                let turn_rad_s = omega.map(|w| w.map_or(0.0, Vec3::length));
-                let departure = proposal.map(|p| p - predicted);
-                if let Some(off) =
-                    less_planted(departure, turn_rad_s, speed_scale, c.gyro_threshold_rad_s)
-                {
-                    support[off] = false;
-                }
-            }
+            let support = self.support(
+                lowest,
+                floor_rel,
+                proposal.map(|p| p - predicted),
+                omega,
+                speed_scale,
+            );
             let count = support.iter().filter(|&&s| s).count().max(1) as f32;
             let mut shift = (0..2)
                 .filter(|&f| support[f])

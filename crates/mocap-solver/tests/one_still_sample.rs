@@ -1,8 +1,12 @@
-//! One sample on which a swinging foot's module reads stationary, while the planted foot's
-//! module reads a jolt (a recording's jitter, a knock): the swinging foot, held level 2 cm above
-//! the floor, does not support the body for that sample, the planted one (the lowest) does, and
-//! the still hips stay where they are. A foot module is taken to be stationary for the support
-//! rule once it has read so on two samples in a row.
+//! A swinging foot whose module reads stationary while the planted foot's module reads a jolt (a
+//! recording's jitter, a knock). The swinging foot, held level 2 cm above the floor, is within the
+//! support rule's height tolerance but not the lowest.
+//! - For one such sample it does not support the body: a foot module is taken to be stationary
+//!   for the support rule once it has read so on two samples in a row.
+//! - For several samples it does not take over from the planted foot either: it departs from the
+//!   root's motion far more than the planted one, which supported the body before.
+//!
+//! Either way the still hips stay where they are.
 
 mod common;
 
@@ -52,8 +56,10 @@ impl Motion for Swing {
     }
 }
 
-#[test]
-fn one_stationary_sample_of_a_swinging_foot_is_no_support() {
+/// Plays the swing, with `samples` samples from [`GLITCH_S`] on which the right foot's module reads
+/// still and level and the left one reads a jolt. Returns how far the hips moved from where they
+/// were before the first (m), and the contacts of every wrong sample.
+fn swing_with_wrong_samples(samples: usize) -> (f32, Vec<[bool; 2]>) {
     let dims = BodyDimensions::default();
     let motion = Swing {
         hips_z_m: f64::from(dims.offset(BoneId::HIPS).z),
@@ -66,14 +72,15 @@ fn one_stationary_sample_of_a_swinging_foot_is_no_support() {
         reason = "a time in the test"
     )]
     let glitch = (GLITCH_S * RATE_HZ).round() as u64;
-    let (mut before, mut worst_m) = (None::<Vec3>, 0.0f32);
+    let wrong = glitch..glitch + samples as u64;
+    let (mut before, mut worst_m, mut contacts) = (None::<Vec3>, 0.0f32, Vec::new());
     for k in 0..frames_in(END_S) {
         let mut f = frame(&suit, k);
-        if k == glitch {
+        if wrong.contains(&k) {
             for m in &mut f.modules {
                 let q = Quat::from(m.orientation);
                 if m.bone == BoneId::RIGHT_FOOT {
-                    // Still and level, as far as this one sample says.
+                    // Still and level, as far as these samples say.
                     m.gyro_rad_s = Vec3::ZERO.into();
                     m.accel_g = (q.inverse() * Vec3::Z).into();
                 } else if m.bone == BoneId::LEFT_FOOT {
@@ -87,16 +94,34 @@ fn one_stationary_sample_of_a_swinging_foot_is_no_support() {
         if k + 1 == glitch {
             before = Some(hips);
         }
-        if k == glitch {
-            // Neither foot reads stationary on two samples: the lowest one supports.
-            assert_eq!(solver.foot_contacts(), [false, true], "right, left");
+        if wrong.contains(&k) {
+            contacts.push(solver.foot_contacts());
         }
         if let Some(b) = before.filter(|_| k >= glitch) {
             worst_m = worst_m.max((hips - b).truncate().length());
         }
     }
+    (worst_m, contacts)
+}
+
+#[test]
+fn one_stationary_sample_of_a_swinging_foot_is_no_support() {
+    let (worst_m, contacts) = swing_with_wrong_samples(1);
     eprintln!("the hips moved up to {worst_m:.5} m after the sample");
+    // Neither foot reads stationary on two samples: the lowest one supports.
+    assert_eq!(contacts, [[false, true]], "right, left");
     // Taking that sample's reading alone, the swinging foot was the stationary support for it and
     // moved the hips 3.3 mm (the planted bound's worth in one frame).
+    assert!(worst_m < 0.0005, "the hips moved {worst_m} m");
+}
+
+#[test]
+fn a_swinging_foot_reading_stationary_does_not_take_over_from_the_planted_one() {
+    const SAMPLES: usize = 4;
+    let (worst_m, contacts) = swing_with_wrong_samples(SAMPLES);
+    eprintln!("the hips moved up to {worst_m:.5} m after the first sample");
+    // From the second sample on the swinging foot reads stationary on two in a row, but the
+    // planted foot, the lowest, which supported the body, goes on supporting it.
+    assert_eq!(contacts, vec![[false, true]; SAMPLES], "right, left");
     assert!(worst_m < 0.0005, "the hips moved {worst_m} m");
 }
