@@ -107,6 +107,10 @@ struct Root {
     /// with [`VERTICAL_BLEND_S`] while no fall goes on, m/s: the speed a jump leaves the floor
     /// with, which the height of the lowest foot point stops showing as the feet leave it.
     inertial_vertical_m_s: f32,
+    /// While the floor rule's height has not followed the hips module (see
+    /// [`FLOOR_DISAGREEMENT_M_S2`]): the height `inertial_vertical_m_s` has carried the root to
+    /// since the floor rule last did, m.
+    unheld_m: Option<f32>,
     /// While the hips module reads free fall: the root's height and vertical velocity
     /// integrated from its specific force since the fall began, and how long it has lasted.
     fall: Option<Fall>,
@@ -140,6 +144,11 @@ const FLIGHT_CLEARANCE_M: f32 = 0.03;
 /// lowest foot on the floor gives, s: short, so that the accelerometer's drift stays small, and
 /// long enough to carry a push-off's speed past the frames in which the feet leave the floor.
 const VERTICAL_BLEND_S: f32 = 0.1;
+/// By how much the floor rule's vertical acceleration may part from the hips module's before the
+/// floor rule's height is taken not to follow the hips this frame, m/s² (3 g): a foot leaving the
+/// floor while the hips module still reads a push stops the floor rule's rise at once, and a
+/// landing or a change of supporting foot steps it. Chosen on the CMU clips of accuracy.md.
+const FLOOR_DISAGREEMENT_M_S2: f32 = 3.0 * STANDARD_GRAVITY_M_S2;
 
 /// A foot's points relative to the hips, world axes.
 #[derive(Debug, Clone, Copy, Default)]
@@ -656,7 +665,9 @@ impl Solver {
     /// (the vertical part alone: a trunk turning in the air swings the hips sideways by several
     /// g), from the root's last height at the vertical speed of the hips module
     /// ([`Root::inertial_vertical_m_s`], which carries a push-off's speed past the feet leaving
-    /// the floor). It goes on while the vertical force, averaged since it began, stays under
+    /// the floor); from higher, [`Root::unheld_m`], when the floor rule's height stopped following
+    /// the hips module in the frames before (feet that left the floor before the push ended). It
+    /// goes on while the vertical force, averaged since it began, stays under
     /// that limit and the force under 1 g (a floor pushing back). A fall does not begin while a
     /// foot module is stationary (a drop on planted feet), but once begun it goes on whatever
     /// the feet read: a swinging foot passes through 1 g and no rotation. A fall that would
@@ -674,7 +685,9 @@ impl Solver {
         let (height_m, start_m_s, duration_s, upward_m_s) = match self.root.fall {
             Some(f) => (f.height_m, f.vertical_m_s, f.duration_s, f.upward_m_s),
             None if force.z < limit_m_s2 && !planted => (
-                self.root.position_m.z,
+                self.root
+                    .unheld_m
+                    .map_or(self.root.position_m.z, |h| h.max(self.root.position_m.z)),
                 self.root.inertial_vertical_m_s,
                 0.0,
                 0.0,
@@ -741,10 +754,12 @@ impl Solver {
             // A fall that ended above the floor rule's height: the root's step back down to it is
             // no velocity, so the hips module's carries on alone for this frame.
             let dropped = self.root.lifted && !lifted;
+            let previous_m_s = self.root.vertical_m_s;
             if !dropped {
                 self.root.vertical_m_s = (height_m - self.root.position_m.z) / dt_s;
             }
-            self.advance_inertial_vertical(dt_s, !dropped);
+            let floor_m_s2 = (self.root.vertical_m_s - previous_m_s) / dt_s;
+            self.advance_inertial_vertical(dt_s, !dropped, floor_m_s2);
             if dropped {
                 self.root.vertical_m_s = self.root.inertial_vertical_m_s;
             }
@@ -755,17 +770,30 @@ impl Solver {
 
     /// Advances [`Root::inertial_vertical_m_s`] by one frame: the fall's speed while one goes on;
     /// otherwise the hips module's vertical acceleration integrated and, if `blend`, drawn toward
-    /// the speed the root's heights give.
-    fn advance_inertial_vertical(&mut self, dt_s: f32, blend: bool) {
+    /// the speed the root's heights give, unless the heights' own acceleration (`floor_m_s2`, the
+    /// change of that speed over the frame) parts from the module's by more than
+    /// [`FLOOR_DISAGREEMENT_M_S2`].
+    fn advance_inertial_vertical(&mut self, dt_s: f32, blend: bool, floor_m_s2: f32) {
         if let Some(fall) = self.root.fall {
             self.root.inertial_vertical_m_s = fall.vertical_m_s;
+            self.root.unheld_m = None;
             return;
         }
         let up_m_s2 = self
             .hips_specific_force()
             .map_or(0.0, |f| f.z - STANDARD_GRAVITY_M_S2);
         let predicted = self.root.inertial_vertical_m_s + up_m_s2 * dt_s;
-        if !blend {
+        // The floor rule's height does not measure the hips' motion this frame when its
+        // acceleration and the hips module's part by more than the limit: a foot that leaves
+        // the floor while the hips still read a push, a landing's impact. Its speed is then no
+        // correction, and the height the module's speed carries the root to is kept (from last
+        // frame's height, which `position_m` still holds) for a fall that begins from it.
+        let unheld = blend && (floor_m_s2 - up_m_s2).abs() > FLOOR_DISAGREEMENT_M_S2;
+        self.root.unheld_m = unheld.then(|| {
+            self.root.unheld_m.unwrap_or(self.root.position_m.z)
+                + 0.5 * (self.root.inertial_vertical_m_s + predicted) * dt_s
+        });
+        if !blend || unheld {
             self.root.inertial_vertical_m_s = predicted;
             return;
         }

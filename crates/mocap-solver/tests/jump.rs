@@ -61,7 +61,16 @@ struct Jump {
     shank_m: f64,
     /// How far the body turns about the vertical in the air, rad (a half turn: π).
     turn_rad: f64,
+    /// How far the feet are off the floor at take-off, m: they leave it [`EARLY_S`] before, while
+    /// the hips still push up (as in the CMU jump `13_42`), and come back to straight legs in the
+    /// first half of the flight.
+    early_lift_m: f64,
 }
+
+/// How long before take-off the feet leave the floor when they leave it early (three frames).
+const EARLY_S: f64 = 0.025;
+/// The feet's upward speed relative to the straight legs at take-off when they leave early, m/s.
+const EARLY_LIFT_M_S: f64 = 1.0;
 
 /// The hips' forward speed in the air, m/s; they gain it over the push and lose it over the
 /// landing, so the feet are `forward_m_s · PUSH_S / 2` behind at take-off and as far ahead at
@@ -78,6 +87,29 @@ impl Jump {
             flight_s(),
             t_s - Self::take_off_s(),
         )
+    }
+
+    /// How far the feet are lifted from where the legs would put them at `t_s`, m (see
+    /// `early_lift_m`).
+    fn early_lift_m(&self, t_s: f64) -> f64 {
+        let (up, r) = (Self::take_off_s(), self.early_lift_m);
+        if r == 0.0 || t_s < up - EARLY_S {
+            0.0
+        } else if t_s < up {
+            quintic(
+                [0.0; 3],
+                [r, EARLY_LIFT_M_S, 0.0],
+                EARLY_S,
+                t_s - (up - EARLY_S),
+            )
+        } else {
+            quintic(
+                [r, EARLY_LIFT_M_S, 0.0],
+                [0.0; 3],
+                flight_s() / 2.0,
+                t_s - up,
+            )
+        }
     }
 
     fn take_off_s() -> f64 {
@@ -156,7 +188,7 @@ impl Jump {
             (self.leg_m().powi(2) - forward * forward).sqrt()
         } else {
             self.leg_m() + lift
-        };
+        } - self.early_lift_m(t_s);
         (lift, x, forward, below)
     }
 }
@@ -204,13 +236,14 @@ fn without_flight() -> ContactConfig {
 /// The worst height and horizontal error of the solved hips over a jump turning `turn_rad` in
 /// the air, and the error at the end, m; and the largest horizontal specific force the hips
 /// module reads in the air, g.
-fn jump_errors(contact: ContactConfig, turn_rad: f64) -> (f32, f32, f32, f32) {
+fn jump_errors(contact: ContactConfig, turn_rad: f64, early_lift_m: f64) -> (f32, f32, f32, f32) {
     let dims = BodyDimensions::default();
     let motion = Jump {
         hips_z_m: f64::from(dims.offset(BoneId::HIPS).z),
         thigh_m: f64::from(dims.segment_length(BoneId::LEFT_LEG)),
         shank_m: f64::from(dims.segment_length(BoneId::LEFT_FOOT)),
         turn_rad,
+        early_lift_m,
     };
     let (suit, mut solver) = suit_and_solver(motion, contact, 5);
     let mut out = empty_parts();
@@ -243,7 +276,7 @@ fn jump_errors(contact: ContactConfig, turn_rad: f64) -> (f32, f32, f32, f32) {
 #[test]
 fn a_jump_leaves_the_floor_and_flies_on_the_hips_module() {
     let apex_m = TAKE_OFF_M_S * TAKE_OFF_M_S / (2.0 * g_m_s2());
-    let (z_m, xy_m, end_m, _) = jump_errors(ContactConfig::default(), 0.0);
+    let (z_m, xy_m, end_m, _) = jump_errors(ContactConfig::default(), 0.0, 0.0);
     eprintln!(
         "apex {apex_m:.3} m: worst height error {z_m:.4} m, horizontal {xy_m:.4} m, at the end \
          {end_m:.4} m"
@@ -256,7 +289,7 @@ fn a_jump_leaves_the_floor_and_flies_on_the_hips_module() {
     assert!(end_m < 0.02, "the hips end {end_m} m off");
     // Without flight the lowest foot stays on the floor: the hips miss the whole jump, and the
     // swinging feet hold them back.
-    let (z_m, xy_m, _, _) = jump_errors(without_flight(), 0.0);
+    let (z_m, xy_m, _, _) = jump_errors(without_flight(), 0.0, 0.0);
     eprintln!("without flight: worst height error {z_m:.4} m, horizontal {xy_m:.4} m");
     #[allow(clippy::cast_possible_truncation, reason = "an apex in metres")]
     let apex = apex_m as f32;
@@ -269,7 +302,7 @@ fn a_jump_with_a_half_turn_flies_on_the_vertical_force_alone() {
     // Turning in the air swings the hips module about the hips: it reads far more than the free
     // fall threshold sideways, and only the vertical part says the body is falling.
     let (z_m, xy_m, end_m, sideways_g) =
-        jump_errors(ContactConfig::default(), std::f64::consts::PI);
+        jump_errors(ContactConfig::default(), std::f64::consts::PI, 0.0);
     eprintln!(
         "half turn: sideways reading up to {sideways_g:.2} g; worst height error {z_m:.4} m, \
          horizontal {xy_m:.4} m, at the end {end_m:.4} m"
@@ -281,6 +314,25 @@ fn a_jump_with_a_half_turn_flies_on_the_vertical_force_alone() {
     assert!(xy_m < 0.15, "the hips drifted {xy_m} m sideways");
     assert!(end_m < 0.15, "the hips end {end_m} m off");
     // Without flight the hips miss the jump.
-    let (grounded_z_m, _, _, _) = jump_errors(without_flight(), std::f64::consts::PI);
+    let (grounded_z_m, _, _, _) = jump_errors(without_flight(), std::f64::consts::PI, 0.0);
     assert!(grounded_z_m > 0.09, "{grounded_z_m} m");
+}
+
+#[test]
+fn feet_that_leave_the_floor_before_the_push_ends_do_not_hold_the_take_off_back() {
+    // The feet leave the floor three frames before the hips stop pushing, and are 3 cm up at
+    // take-off. Over those frames the floor rule, which keeps the lowest foot on the floor, stops
+    // rising while the hips module still reads the push; the fall begins at take-off, from the
+    // height and at the speed the hips module has carried the root to since the floor rule last
+    // followed it. Taking the floor rule's height and speed instead, the hips were 80 mm low at
+    // the apex and 36 mm off horizontally. What is left is the fall's starting speed, short of
+    // the hips' by the module's readings lagging the push's sharp end.
+    let (z_m, xy_m, end_m, _) = jump_errors(ContactConfig::default(), 0.0, 0.03);
+    eprintln!(
+        "feet off early: worst height error {z_m:.4} m, horizontal {xy_m:.4} m, at the end \
+         {end_m:.4} m"
+    );
+    assert!(z_m < 0.04, "the solved hips' height is off by {z_m} m");
+    assert!(xy_m < 0.01, "the hips drifted {xy_m} m sideways");
+    assert!(end_m < 0.01, "the hips end {end_m} m off");
 }
