@@ -107,10 +107,10 @@ struct Root {
     /// with [`VERTICAL_BLEND_S`] while no fall goes on, m/s: the speed a jump leaves the floor
     /// with, which the height of the lowest foot point stops showing as the feet leave it.
     inertial_vertical_m_s: f32,
-    /// While the floor rule's height has not followed the hips module (see
+    /// Over a run of frames in which the floor rule's height has not followed the hips module (see
     /// [`FLOOR_DISAGREEMENT_M_S2`]): the height `inertial_vertical_m_s` has carried the root to
-    /// since the floor rule last did, m.
-    unheld_m: Option<f32>,
+    /// from its height before the run, m.
+    inertial_height_m: Option<f32>,
     /// While the hips module reads free fall: the root's height and vertical velocity
     /// integrated from its specific force since the fall began, and how long it has lasted.
     fall: Option<Fall>,
@@ -665,9 +665,9 @@ impl Solver {
     /// (the vertical part alone: a trunk turning in the air swings the hips sideways by several
     /// g), from the root's last height at the vertical speed of the hips module
     /// ([`Root::inertial_vertical_m_s`], which carries a push-off's speed past the feet leaving
-    /// the floor); from higher, [`Root::unheld_m`], when the floor rule's height stopped following
-    /// the hips module in the frames before (feet that left the floor before the push ended). It
-    /// goes on while the vertical force, averaged since it began, stays under
+    /// the floor); from higher, [`Root::inertial_height_m`], when the floor rule's height stopped
+    /// following the hips module in the frames before (feet that left the floor before the push
+    /// ended). It goes on while the vertical force, averaged since it began, stays under
     /// that limit and the force under 1 g (a floor pushing back). A fall does not begin while a
     /// foot module is stationary (a drop on planted feet), but once begun it goes on whatever
     /// the feet read: a swinging foot passes through 1 g and no rotation. A fall that would
@@ -686,7 +686,7 @@ impl Solver {
             Some(f) => (f.height_m, f.vertical_m_s, f.duration_s, f.upward_m_s),
             None if force.z < limit_m_s2 && !planted => (
                 self.root
-                    .unheld_m
+                    .inertial_height_m
                     .map_or(self.root.position_m.z, |h| h.max(self.root.position_m.z)),
                 self.root.inertial_vertical_m_s,
                 0.0,
@@ -755,11 +755,11 @@ impl Solver {
             // no velocity, so the hips module's carries on alone for this frame.
             let dropped = self.root.lifted && !lifted;
             let previous_m_s = self.root.vertical_m_s;
-            if !dropped {
+            let floor_m_s2 = (!dropped).then(|| {
                 self.root.vertical_m_s = (height_m - self.root.position_m.z) / dt_s;
-            }
-            let floor_m_s2 = (self.root.vertical_m_s - previous_m_s) / dt_s;
-            self.advance_inertial_vertical(dt_s, !dropped, floor_m_s2);
+                (self.root.vertical_m_s - previous_m_s) / dt_s
+            });
+            self.advance_inertial_vertical(dt_s, floor_m_s2);
             if dropped {
                 self.root.vertical_m_s = self.root.inertial_vertical_m_s;
             }
@@ -769,14 +769,15 @@ impl Solver {
     }
 
     /// Advances [`Root::inertial_vertical_m_s`] by one frame: the fall's speed while one goes on;
-    /// otherwise the hips module's vertical acceleration integrated and, if `blend`, drawn toward
-    /// the speed the root's heights give, unless the heights' own acceleration (`floor_m_s2`, the
-    /// change of that speed over the frame) parts from the module's by more than
-    /// [`FLOOR_DISAGREEMENT_M_S2`].
-    fn advance_inertial_vertical(&mut self, dt_s: f32, blend: bool, floor_m_s2: f32) {
+    /// otherwise the hips module's vertical acceleration integrated and drawn toward the speed
+    /// the root's heights give, but not when the heights' own acceleration (`floor_m_s2`, the
+    /// change of that speed over the frame; `None`: no speed from the heights this frame) parts
+    /// from the module's by more than [`FLOOR_DISAGREEMENT_M_S2`]. Keeps
+    /// [`Root::inertial_height_m`] over a run of such frames, and clears it otherwise.
+    fn advance_inertial_vertical(&mut self, dt_s: f32, floor_m_s2: Option<f32>) {
         if let Some(fall) = self.root.fall {
             self.root.inertial_vertical_m_s = fall.vertical_m_s;
-            self.root.unheld_m = None;
+            self.root.inertial_height_m = None;
             return;
         }
         let up_m_s2 = self
@@ -788,12 +789,15 @@ impl Solver {
         // the floor while the hips still read a push, a landing's impact. Its speed is then no
         // correction, and the height the module's speed carries the root to is kept (from last
         // frame's height, which `position_m` still holds) for a fall that begins from it.
-        let unheld = blend && (floor_m_s2 - up_m_s2).abs() > FLOOR_DISAGREEMENT_M_S2;
-        self.root.unheld_m = unheld.then(|| {
-            self.root.unheld_m.unwrap_or(self.root.position_m.z)
+        let floor_astray =
+            floor_m_s2.is_some_and(|a| (a - up_m_s2).abs() > FLOOR_DISAGREEMENT_M_S2);
+        self.root.inertial_height_m = floor_astray.then(|| {
+            self.root
+                .inertial_height_m
+                .unwrap_or(self.root.position_m.z)
                 + 0.5 * (self.root.inertial_vertical_m_s + predicted) * dt_s
         });
-        if !blend || unheld {
+        if floor_m_s2.is_none() || floor_astray {
             self.root.inertial_vertical_m_s = predicted;
             return;
         }
@@ -883,30 +887,40 @@ impl Solver {
     }
 
     /// Which feet support the body this frame (see the comment in [`Solver::solve_positions`]),
-    /// from the feet's lowest points relative to the hips, the lowest of them (`floor_rel`), how
-    /// far each foot's proposal departs from the prediction (m) and the feet's angular velocities.
+    /// from the feet's lowest points relative to the hips and the lowest of them (m), how far
+    /// each foot's proposal departs from the prediction (m), the feet's angular velocities
+    /// (rad/s, `None` without a valid sample) and the pivot's speed scale, `σ_v·Δt` (m).
     fn support(
         &self,
-        lowest: [f32; 2],
-        floor_rel: f32,
-        departure: [glam::Vec2; 2],
-        omega: [Option<Vec3>; 2],
-        speed_scale: f32,
+        lowest_m: [f32; 2],
+        floor_rel_m: f32,
+        departure_m: [glam::Vec2; 2],
+        omega_rad_s: [Option<Vec3>; 2],
+        speed_scale_m: f32,
     ) -> [bool; 2] {
         let c = &self.config.contact;
         let mut support =
-            [0, 1].map(|f| self.foot_still[f] && lowest[f] <= floor_rel + c.height_tolerance_m);
-        let lowest_foot = usize::from(lowest[1] < lowest[0]);
-        let turn_rad_s = omega.map(|w| w.map_or(0.0, Vec3::length));
-        let less_planted =
-            || less_planted(departure, turn_rad_s, speed_scale, c.gyro_threshold_rad_s);
+            [0, 1].map(|f| self.foot_still[f] && lowest_m[f] <= floor_rel_m + c.height_tolerance_m);
+        let lowest_foot = usize::from(lowest_m[1] < lowest_m[0]);
+        let turn_rad_s = omega_rad_s.map(|w| w.map_or(0.0, Vec3::length));
+        let less_planted = || {
+            less_planted(
+                departure_m,
+                turn_rad_s,
+                speed_scale_m,
+                c.gyro_threshold_rad_s,
+            )
+        };
         if !support[0] && !support[1] {
             support[lowest_foot] = true;
-        } else if !support[lowest_foot] && self.contacts == contact_of(lowest_foot) {
-            // The lowest foot alone supported the body, and its module no longer reads
-            // stationary (a floor's jolt, a recording's jitter) while the other foot's, above it,
-            // does: a foot swinging flat at a steady speed reads stationary too. The other takes
-            // over only if it is no less planted.
+        } else if !support[lowest_foot]
+            && self.contacts == contact_of(lowest_foot)
+            && omega_rad_s[lowest_foot].is_some()
+        {
+            // The lowest foot alone supported the body last frame (stationary, or as the lowest
+            // with none stationary), and now only the other foot, above it, reads stationary on
+            // two samples: a foot swinging flat at a steady speed does. It takes over only if
+            // no less planted; without a sample of the lowest foot it does.
             if less_planted() == Some(1 - lowest_foot) {
                 support = contact_of(lowest_foot);
             }

@@ -322,11 +322,11 @@ fn a_jump_with_a_half_turn_flies_on_the_vertical_force_alone() {
 fn feet_that_leave_the_floor_before_the_push_ends_do_not_hold_the_take_off_back() {
     // The feet leave the floor three frames before the hips stop pushing, and are 3 cm up at
     // take-off. Over those frames the floor rule, which keeps the lowest foot on the floor, stops
-    // rising while the hips module still reads the push; the fall begins at take-off, from the
-    // height and at the speed the hips module has carried the root to since the floor rule last
-    // followed it. Taking the floor rule's height and speed instead, the hips were 80 mm low at
-    // the apex and 36 mm off horizontally. What is left is the fall's starting speed, short of
-    // the hips' by the module's readings lagging the push's sharp end.
+    // rising while the hips module still reads the push. The fall should start from the height
+    // and at the speed the hips module has carried the root to since the floor rule stopped
+    // following it; with the floor rule's height and speed, the hips were 80 mm off in height and
+    // 36 mm horizontally. Most of the 30 mm left is the fall's starting speed, short of the hips'
+    // by the module's readings lagging the push's sharp end.
     let (z_m, xy_m, end_m, _) = jump_errors(ContactConfig::default(), 0.0, 0.03);
     eprintln!(
         "feet off early: worst height error {z_m:.4} m, horizontal {xy_m:.4} m, at the end \

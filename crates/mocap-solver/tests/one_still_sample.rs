@@ -57,8 +57,9 @@ impl Motion for Swing {
 }
 
 /// Plays the swing, with `samples` samples from [`GLITCH_S`] on which the right foot's module reads
-/// still and level and the left one reads a jolt. Returns how far the hips moved from where they
-/// were before the first (m), and the contacts of every wrong sample.
+/// still and level and the left one reads a jolt. Returns how far the hips moved, from the first
+/// of them to the end of the swing, from where they were before it (m); and the contacts of each
+/// of those samples.
 fn swing_with_wrong_samples(samples: usize) -> (f32, Vec<[bool; 2]>) {
     let dims = BodyDimensions::default();
     let motion = Swing {
@@ -72,11 +73,11 @@ fn swing_with_wrong_samples(samples: usize) -> (f32, Vec<[bool; 2]>) {
         reason = "a time in the test"
     )]
     let glitch = (GLITCH_S * RATE_HZ).round() as u64;
-    let wrong = glitch..glitch + samples as u64;
+    let wrong_samples = glitch..glitch + u64::try_from(samples).expect("a few samples");
     let (mut before, mut worst_m, mut contacts) = (None::<Vec3>, 0.0f32, Vec::new());
     for k in 0..frames_in(END_S) {
         let mut f = frame(&suit, k);
-        if wrong.contains(&k) {
+        if wrong_samples.contains(&k) {
             for m in &mut f.modules {
                 let q = Quat::from(m.orientation);
                 if m.bone == BoneId::RIGHT_FOOT {
@@ -94,7 +95,7 @@ fn swing_with_wrong_samples(samples: usize) -> (f32, Vec<[bool; 2]>) {
         if k + 1 == glitch {
             before = Some(hips);
         }
-        if wrong.contains(&k) {
+        if wrong_samples.contains(&k) {
             contacts.push(solver.foot_contacts());
         }
         if let Some(b) = before.filter(|_| k >= glitch) {
