@@ -754,11 +754,13 @@ impl Solver {
             // A fall that ended above the floor rule's height: the root's step back down to it is
             // no velocity, so the hips module's carries on alone for this frame.
             let dropped = self.root.lifted && !lifted;
-            let previous_m_s = self.root.vertical_m_s;
-            let floor_m_s2 = (!dropped).then(|| {
+            let floor_m_s2 = if dropped {
+                None
+            } else {
+                let previous_m_s = self.root.vertical_m_s;
                 self.root.vertical_m_s = (height_m - self.root.position_m.z) / dt_s;
-                (self.root.vertical_m_s - previous_m_s) / dt_s
-            });
+                Some((self.root.vertical_m_s - previous_m_s) / dt_s)
+            };
             self.advance_inertial_vertical(dt_s, floor_m_s2);
             if dropped {
                 self.root.vertical_m_s = self.root.inertial_vertical_m_s;
